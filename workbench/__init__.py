@@ -1,0 +1,67 @@
+"""ILC design workbench: design learning operators, prove convergence, verify in simulation.
+
+API map
+=======
+
+Plants and trials
+-----------------
+Plant                 LTI plant in state space, continuous or sampled (``plants``)
+PlantZeros            per-output and invariant zeros
+lift                  one trial as ``y = G u + d`` -> LiftedSystem (``lifted``)
+LiftedSystem          the lifted trial: ``G``, ``d``, ``apply``, ``apply_adjoint``, ``response``
+
+Learning operators (``operators``)
+----------------------------------
+LearningFilter        a linear time-invariant, possibly non-causal, learning filter H(z)
+PType, DType, PDType, Arimoto
+                      Arimoto-type laws on the last trial's error
+KimBien               Kim and Bien's law over two past trials (eq. (5) continuous, (21) discrete)
+
+Stability (``stability``)
+-------------------------
+learning_criterion    Suzuki et al.'s sup |1 - H G| < 1, exact (H-infinity) or on a grid
+lifted_criteria       spectral radius and induced norm of the lifted trial-to-trial map
+kim_bien_conditions   Kim and Bien's ||I - Gamma C B|| < 1 and the two-trial recursion
+
+Running trials (``simulation``)
+-------------------------------
+run_trials            the learning loop with disturbances, noise and divergence detection
+History               what happened: inputs, outputs, errors and their norms per trial
+
+Problems and reports
+--------------------
+problems.load_problem     a problem file (TOML) with the source of every value
+reporting.Report          report.md, figures and numbers.json with solver versions
+"""
+
+from . import exceptions, operators, signals, stability
+from .exceptions import (
+    DimensionError,
+    ImproperError,
+    InaccurateSolutionWarning,
+    LearningDivergenceWarning,
+    NonFiniteError,
+    NotDesignedError,
+    SolverFailure,
+    TimeDomainError,
+    UnstableSystemError,
+    WorkbenchError,
+    WorkbenchWarning,
+)
+from .filters import LearningFilter
+from .lifted import LiftedSystem, lift, unvec, vec
+from .operators import Arimoto, DType, KimBien, LearningOperator, PDType, PType
+from .plants import Plant, PlantZeros
+from .simulation import History, run_trials
+from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Arimoto", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning",
+    "KimBien", "LearningDivergenceWarning", "LearningFilter", "LearningOperator", "LiftedSystem",
+    "NonFiniteError", "NotDesignedError", "PDType", "PType", "Plant", "PlantZeros", "SolverFailure",
+    "TimeDomainError", "UnstableSystemError", "WorkbenchError", "WorkbenchWarning", "exceptions",
+    "kim_bien_conditions", "learning_criterion", "lift", "lifted_criteria", "operators",
+    "run_trials", "signals", "stability", "unvec", "vec",
+]

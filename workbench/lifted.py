@@ -1,0 +1,188 @@
+r"""Lifted trials: one trial of ``N`` samples as one static map.
+
+Over a trial of ``N`` input samples, a sampled plant of relative degree ``r`` is
+
+.. math::
+
+    \mathbf y = G\,\mathbf u + \mathbf d, \qquad
+    G = \begin{pmatrix} h_r & & & \\ h_{r+1} & h_r & & \\ \vdots & & \ddots & \\
+        h_{N+r-1} & \cdots & h_{r+1} & h_r \end{pmatrix}, \qquad
+    \mathbf d_i = C A^{i+r} x_0,
+
+with :math:`h_k` the Markov parameters, so that :math:`u(i)` pairs with :math:`y(i + r)` and
+:math:`G` is square and, for one input and one output, invertible (Amann, Owens and Rogers'
+"supervector" form; Kim and Bien's eq. (26) is its row ``i``). Trial signals are ``(N, width)``
+arrays; lifted vectors stack them sample-major (:func:`vec`): entry ``i * width + j`` is channel
+``j`` at sample ``i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._validation import as_real_array, as_trial_signal, check_shape, positive_int
+from .plants import Plant
+
+#: Trials longer than this are applied by state-space simulation instead of the dense ``G``.
+DENSE_LIMIT = 4000
+
+
+def vec(signal: np.ndarray) -> np.ndarray:
+    """Stack an ``(N, width)`` trial signal sample-major into a vector of length ``N * width``."""
+    return np.ascontiguousarray(signal).reshape(-1)
+
+
+def unvec(v: np.ndarray, width: int) -> np.ndarray:
+    """Inverse of :func:`vec`: a lifted vector back to an ``(N, width)`` trial signal."""
+    return np.asarray(v).reshape(-1, width)
+
+
+def block_toeplitz(h: np.ndarray, N: int, shift: int) -> np.ndarray:
+    r"""Lower block-Toeplitz matrix with block :math:`(i, l) = h_{i - l + \mathrm{shift}}`, ``i >= l``.
+
+    ``h`` has shape ``(>= N + shift, p, q)``; the result is ``(N p, N q)``. Built by one
+    fancy-indexing gather (no Python loop over blocks).
+    """
+    p, q = h.shape[1:]
+    i = np.arange(N)[:, None]
+    l_idx = np.arange(N)[None, :]
+    k = i - l_idx
+    blocks = np.where((k >= 0)[:, :, None, None], h[np.clip(k, 0, None) + shift], 0.0)
+    return blocks.transpose(0, 2, 1, 3).reshape(N * p, N * q)
+
+
+@dataclass(frozen=True, eq=False)
+class LiftedSystem:
+    """A sampled plant over one trial: ``y = G u + d`` (see the module docstring).
+
+    Attributes
+    ----------
+    plant : Plant
+        The sampled plant.
+    N : int
+        Input samples per trial.
+    r : int
+        Relative degree: ``u(i)`` pairs with ``y(i + r)``.
+    x0 : ndarray
+        Initial state of every trial (the identical-reset assumption).
+    """
+
+    plant: Plant
+    N: int
+    r: int
+    x0: np.ndarray
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def ny(self) -> int:
+        """Outputs per sample."""
+        return self.plant.ny
+
+    @property
+    def nu(self) -> int:
+        """Inputs per sample."""
+        return self.plant.nu
+
+    @property
+    def dt(self) -> float:
+        """Sampling period (s)."""
+        assert self.plant.dt is not None
+        return self.plant.dt
+
+    @property
+    def t_input(self) -> np.ndarray:
+        """Times of the input samples, ``i T`` for ``i = 0..N-1``."""
+        return np.arange(self.N) * self.dt
+
+    @property
+    def t_output(self) -> np.ndarray:
+        """Times of the output samples paired with the inputs, ``(i + r) T``."""
+        return (np.arange(self.N) + self.r) * self.dt
+
+    @property
+    def G(self) -> np.ndarray:
+        """The ``(N ny, N nu)`` lifted plant matrix (built on first use, then cached)."""
+        if "G" not in self._cache:
+            h = self.plant.markov(self.N + self.r)
+            self._cache["G"] = block_toeplitz(h, self.N, self.r)
+        return self._cache["G"]
+
+    @property
+    def G_disturbance(self) -> np.ndarray:
+        r"""The ``(N ny, N nx)`` map of a state disturbance :math:`w(i)` (added to :math:`x(i+1)`)."""
+        if "Gw" not in self._cache:
+            p = self.plant
+            h = Plant(p.A, np.eye(p.nx), p.C, np.zeros((p.ny, p.nx)), p.dt).markov(self.N + self.r)
+            self._cache["Gw"] = block_toeplitz(h, self.N, self.r)
+        return self._cache["Gw"]
+
+    @property
+    def d(self) -> np.ndarray:
+        r"""Free response :math:`C A^{i+r} x_0` over the trial, a lifted vector of length ``N ny``."""
+        if "d" not in self._cache:
+            p = self.plant
+            res = p.simulate(np.zeros((self.N + self.r, p.nu)), x0=self.x0)
+            self._cache["d"] = vec(res.y[self.r :])
+        return self._cache["d"]
+
+    def _use_dense(self) -> bool:
+        return self.N <= DENSE_LIMIT or "G" in self._cache
+
+    def apply(self, u) -> np.ndarray:
+        r""":math:`G \mathbf u` as an ``(N, ny)`` signal (zero initial state)."""
+        u = as_trial_signal("LiftedSystem.apply", "u", u, self.N, self.nu)
+        if self._use_dense():
+            return unvec(self.G @ vec(u), self.ny)
+        p = self.plant
+        u_ext = np.vstack([u, np.zeros((self.r, p.nu))])
+        return p.simulate(u_ext).y[self.r :]
+
+    def apply_adjoint(self, e) -> np.ndarray:
+        r""":math:`G^T \mathbf e` as an ``(N, nu)`` signal.
+
+        For long trials, the adjoint system :math:`(A^T, C^T, B^T, D^T)` run backwards in time.
+        """
+        e = as_trial_signal("LiftedSystem.apply_adjoint", "e", e, self.N, self.ny)
+        if self._use_dense():
+            return unvec(self.G.T @ vec(e), self.nu)
+        p = self.plant
+        adj = Plant(p.A.T, p.C.T, p.B.T, p.D.T, p.dt)
+        # (G^T e)(l) = sum_{i>=l} h_{i-l+r}^T e(i): an anti-causal filter with the shift r
+        rev = np.vstack([e[::-1], np.zeros((self.r, p.ny))])
+        y = adj.simulate(rev).y[self.r :]
+        return y[::-1]
+
+    def response(self, u, w=None) -> np.ndarray:
+        r"""Output of a trial, :math:`G \mathbf u + \mathbf d` (+ :math:`G_w \mathbf w`), as ``(N, ny)``.
+
+        ``w`` is a state disturbance of shape ``(N, nx)`` added to :math:`x(i+1)`.
+        """
+        u = as_trial_signal("LiftedSystem.response", "u", u, self.N, self.nu)
+        p = self.plant
+        if self._use_dense():
+            y = self.G @ vec(u) + self.d
+            if w is not None:
+                w = as_real_array("LiftedSystem.response", "w", w)
+                check_shape("LiftedSystem.response", "w", w, (self.N, p.nx))
+                y = y + self.G_disturbance @ vec(w)
+            return unvec(y, self.ny)
+        u_ext = np.vstack([u, np.zeros((self.r, p.nu))])
+        w_ext = None if w is None else np.vstack([w, np.zeros((self.r, p.nx))])
+        return p.simulate(u_ext, x0=self.x0, w=w_ext).y[self.r :]
+
+
+def lift(plant: Plant, N: int, x0=None) -> LiftedSystem:
+    """Lift a sampled plant over a trial of ``N`` input samples (see :class:`LiftedSystem`).
+
+    Raises ``TimeDomainError`` for a continuous plant and ``DimensionError`` for a bad ``N``
+    or ``x0``.
+    """
+    plant.require_discrete("lift")
+    N = positive_int("lift", "N", N)
+    x = np.zeros(plant.nx) if x0 is None else as_real_array("lift", "x0", x0).reshape(-1)
+    check_shape("lift", "x0", x, (plant.nx,))
+    x.setflags(write=False)
+    return LiftedSystem(plant=plant, N=N, r=plant.relative_degree, x0=x)

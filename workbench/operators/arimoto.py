@@ -1,0 +1,137 @@
+r"""Arimoto-type learning laws: P, D and PD on the error of the last trial.
+
+For a sampled plant of relative degree :math:`r` (so that :math:`u(i)` first shows in
+:math:`y(i + r)`), with sampling period :math:`T`,
+
+.. math::
+
+    u_{k+1}(i) = u_k(i) + \Gamma_p\, \delta y_k(i + r)
+        + \Gamma_d\, \frac{\delta y_k(i + r) - \delta y_k(i + r - 1)}{T},
+
+the discrete form of Arimoto, Kawamura and Miyazaki (1984) (Kim and Bien's ref. [1]; the
+derivative by the difference over one sample). :math:`\Gamma_d = 0` gives the P-type law,
+:math:`\Gamma_p = 0` the D-type law. The error before the trial, :math:`\delta y_k(r - 1)`, is
+zero under the identical-reset condition (Kim and Bien, eqs. (10), (24)). As a learning filter,
+
+.. math:: H(z) = z^{r} \Big(\Gamma_p + \frac{\Gamma_d}{T}\,(1 - z^{-1})\Big).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import as_real_array
+from ..exceptions import DimensionError
+from ..filters import LearningFilter
+from ..lifted import LiftedSystem
+from .base import LearningOperator
+
+
+def _gain(owner: str, name: str, value, nu: int, ny: int) -> np.ndarray:
+    """A gain of shape ``(nu, ny)``; a scalar only where that is square (times the identity)."""
+    g = as_real_array(owner, name, value)
+    if g.ndim == 0:
+        if nu != ny:
+            raise DimensionError(
+                f"{owner}: {name} must be a ({nu}, {ny}) matrix for a plant with {nu} input(s) and"
+                f" {ny} output(s); got a scalar"
+            )
+        return float(g) * np.eye(ny)
+    g = np.atleast_2d(g)
+    if g.shape != (nu, ny):
+        raise DimensionError(f"{owner}: {name} must have shape ({nu}, {ny}); got {g.shape}")
+    return g
+
+
+def shift_matrix(N: int) -> np.ndarray:
+    """The ``N x N`` down-shift: ``(S x)(i) = x(i - 1)``, ``(S x)(0) = 0``."""
+    return np.eye(N, k=-1)
+
+
+def fir_rows(taps: np.ndarray, lead: int, dt: float, name: str) -> LearningFilter | list[LearningFilter]:
+    """Learning filter rows from taps of shape ``(n_taps, nu, ny)``: one row per input."""
+    rows = [
+        LearningFilter.from_fir(taps[:, a, :].T, lead=lead, dt=dt, name=name) for a in range(taps.shape[1])
+    ]
+    return rows[0] if len(rows) == 1 else rows
+
+
+class Arimoto(LearningOperator):
+    r"""PD-type Arimoto law :math:`\Delta u(i) = \Gamma_p e(i) + \Gamma_d (e(i) - e(i-1)) / T`.
+
+    Here :math:`e(i) = \delta y(i + r)` is the lifted error. ``p`` and ``d`` are scalars (square
+    or single-output plants) or ``(nu, ny)`` matrices (e.g. a ``1 x 2`` row for position and
+    velocity errors).
+
+    Attributes set by ``design``
+    ----------------------------
+    filter_ : LearningFilter or list of LearningFilter
+        The law as a filter on the plant's error (one row per input), for ``learning_criterion``.
+    taps_ : ndarray
+        ``(2, nu, ny)``: the gains of ``e(i)`` and ``e(i - 1)``.
+    """
+
+    def __init__(self, p=0.0, d=0.0) -> None:
+        self.p = p
+        self.d = d
+        as_real_array(type(self).__name__, "p", p)
+        as_real_array(type(self).__name__, "d", d)
+
+    def design(self, lifted: LiftedSystem) -> Arimoto:
+        """Build the lifted matrix and the learning filter for this trial."""
+        owner = type(self).__name__
+        if not isinstance(lifted, LiftedSystem):
+            raise TypeError(f"{owner}.design: needs a LiftedSystem (see workbench.lift); got {type(lifted).__name__}")
+        nu, ny, T = lifted.nu, lifted.ny, lifted.dt
+        Gp = _gain(owner, "p", self.p, nu, ny)
+        Gd = _gain(owner, "d", self.d, nu, ny)
+        c0 = Gp + Gd / T  # multiplies e(i)
+        c1 = -Gd / T  # multiplies e(i - 1)
+        self.taps_ = np.stack([c0, c1])
+        self.filter_ = fir_rows(self.taps_, lead=lifted.r, dt=T, name=owner)
+        self.lifted_ = lifted
+        self._L0 = None
+        return self
+
+    def lifted_matrices(self) -> tuple[np.ndarray, None]:
+        """``(L0, None)`` with :math:`L_0 = I_N \otimes (\Gamma_p + \Gamma_d/T) - S \otimes \Gamma_d/T`."""
+        lifted = self._check_designed("lifted_matrices")
+        if self._L0 is None:
+            N = lifted.N
+            self._L0 = np.kron(np.eye(N), self.taps_[0]) + np.kron(shift_matrix(N), self.taps_[1])
+        return self._L0, None
+
+    def _increment(self, e, e_prev):
+        return apply_rows(self.filter_, e, self.lifted_.r)
+
+
+def apply_rows(filt, e: np.ndarray, shift: int) -> np.ndarray:
+    """Apply learning filter rows to a lifted error, O(N): ``(N, nu)``."""
+    rows = filt if isinstance(filt, list) else [filt]
+    return np.hstack([h.apply(e, shift=shift) for h in rows])
+
+
+class PType(Arimoto):
+    r"""P-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, \delta y_k(i + r)`."""
+
+    def __init__(self, gain=1.0) -> None:
+        self.gain = gain
+        super().__init__(p=gain, d=0.0)
+
+    def get_params(self):  # noqa: D102 - the constructor has one parameter
+        return {"gain": self.gain}
+
+
+class DType(Arimoto):
+    r"""D-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, (\delta y_k(i + r) - \delta y_k(i + r - 1)) / T`."""
+
+    def __init__(self, gain=1.0) -> None:
+        self.gain = gain
+        super().__init__(p=0.0, d=gain)
+
+    def get_params(self):  # noqa: D102
+        return {"gain": self.gain}
+
+
+class PDType(Arimoto):
+    """PD-type law: ``Arimoto(p, d)`` under its usual name."""

@@ -1,0 +1,457 @@
+r"""Plants: linear time-invariant models in state space, continuous or sampled.
+
+The canonical form is the state-space quadruple
+
+.. math::
+
+    \dot x = A x + B u,\quad y = C x + D u \qquad\text{or}\qquad
+    x(i+1) = A x(i) + B u(i),\quad y(i) = C x(i) + D u(i),
+
+with one input and one or more outputs (a joint with position and velocity outputs, as in
+Suzuki et al., eqs. (1)-(3)); several inputs are accepted too, for square MIMO learning.
+Transfer functions are only an entry point (:meth:`Plant.from_tf`); everything inside works
+in state space, so that nothing is lost converting back and forth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from ._validation import as_real_array, check_shape, positive_float
+from .exceptions import DimensionError, ImproperError, TimeDomainError
+
+#: Markov parameters below this fraction of the largest one are set to zero: past a few
+#: thousand samples those of a stable plant fall into subnormal numbers, which make dense
+#: linear algebra several times slower and carry no information.
+MARKOV_FLUSH = 1e-150
+
+
+@dataclass(frozen=True, eq=False)
+class PlantZeros:
+    """Zeros of a plant.
+
+    Attributes
+    ----------
+    per_output : list of ndarray
+        The transmission zeros of each output channel (row ``j`` of ``C, D``) on its own.
+    invariant : ndarray
+        The invariant zeros of the whole system: for one input and several outputs, the
+        zeros that all outputs share (Suzuki et al., section 4.1: only these block learning).
+    """
+
+    per_output: list[np.ndarray]
+    invariant: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """A discrete-time simulation: ``y`` of shape ``(n, ny)``, ``x`` of shape ``(n + 1, nx)``."""
+
+    y: np.ndarray
+    x: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """A linear time-invariant plant in state space.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        ``(nx, nx)``, ``(nx, nu)``, ``(ny, nx)``, ``(ny, nu)``.
+    dt : float or None
+        Sampling period in seconds, or ``None`` for a continuous-time plant.
+    name : str
+        Used in messages and reports.
+
+    Notes
+    -----
+    Build it with :meth:`from_ss`, :meth:`from_tf` or :meth:`from_control`. Instances are
+    immutable; arrays are read-only copies.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float | None = None
+    name: str = ""
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        owner = f"Plant{f' {self.name!r}' if self.name else ''}"
+        A = as_real_array(owner, "A", self.A)
+        if A.ndim == 0:
+            A = A.reshape(1, 1)
+        if A.ndim != 2 or A.shape[0] != A.shape[1]:
+            raise DimensionError(f"{owner}: A must be a square matrix; got shape {A.shape}")
+        nx = A.shape[0]
+        B = as_real_array(owner, "B", self.B)
+        if B.ndim == 1 and nx > 0 and B.shape[0] == nx:
+            B = B[:, None]
+        B = np.atleast_2d(B)
+        if B.shape[0] != nx:
+            raise DimensionError(f"{owner}: B must have {nx} rows (the states); got {B.shape}")
+        nu = B.shape[1]
+        C = np.atleast_2d(as_real_array(owner, "C", self.C))
+        if C.shape[1] != nx:
+            raise DimensionError(f"{owner}: C must have {nx} columns (the states); got {C.shape}")
+        ny = C.shape[0]
+        D = np.zeros((ny, nu)) if self.D is None else as_real_array(owner, "D", self.D)
+        if D.ndim < 2:
+            D = np.broadcast_to(D, (ny, nu)).copy() if D.size == 1 else D.reshape(ny, -1)
+        check_shape(owner, "D", D, (ny, nu))
+        if nu < 1 or ny < 1:
+            raise DimensionError(f"{owner}: needs at least one input and one output")
+        dt = None if self.dt is None else positive_float(owner, "dt", self.dt)
+        for key, value in (("A", A), ("B", B), ("C", C), ("D", D)):
+            value = np.array(value, dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "dt", dt)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_ss(cls, A, B, C, D=None, dt: float | None = None, name: str = "") -> Plant:
+        """A plant from its state-space matrices (``D`` defaults to zero)."""
+        return cls(A, B, C, D, dt, name)
+
+    @classmethod
+    def from_tf(cls, num, den, dt: float | None = None, name: str = "") -> Plant:
+        r"""A plant from a transfer function, polynomials highest power first.
+
+        ``num`` is one polynomial, or a list of polynomials over the common denominator
+        ``den`` for several outputs (position and velocity of one joint, say):
+
+        .. math:: G(\cdot) = \frac{1}{\mathrm{den}}\,(\mathrm{num}_1, \dots, \mathrm{num}_{n_y})^T.
+
+        Raises ``ImproperError`` when a numerator has a higher degree than ``den``.
+        """
+        owner = f"Plant.from_tf{f' {name!r}' if name else ''}"
+        den_a = np.trim_zeros(as_real_array(owner, "den", den, ndim=1), "f")
+        if den_a.size == 0:
+            raise DimensionError(f"{owner}: den must be a non-zero polynomial; got {den!r}")
+        nums = num if _is_list_of_polys(num) else [num]
+        rows = []
+        for j, n_j in enumerate(nums):
+            n_a = np.trim_zeros(as_real_array(owner, f"num[{j}]", n_j, ndim=1), "f")
+            if n_a.size > den_a.size:
+                raise ImproperError(
+                    f"{owner}: num[{j}] has degree {n_a.size - 1} > degree {den_a.size - 1} of den;"
+                    " an improper plant has no state-space realisation (a learning operator that"
+                    " leads the error belongs in LearningFilter)"
+                )
+            rows.append(np.concatenate([np.zeros(den_a.size - n_a.size), n_a]))
+        if den_a.size == 1:  # a static gain
+            D = np.array(rows)[:, :1] / den_a[0]
+            return cls(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((len(rows), 0)), D, dt, name)
+        # controllable canonical form of the common denominator
+        b = np.array(rows) / den_a[0]
+        a = den_a / den_a[0]
+        n = a.size - 1
+        D = b[:, :1]
+        C = b[:, 1:] - D * a[1:]
+        A = np.zeros((n, n))
+        A[0] = -a[1:]
+        A[1:, :-1] = np.eye(n - 1)
+        B = np.zeros((n, 1))
+        B[0, 0] = 1.0
+        return cls(A, B, C, D, dt, name)
+
+    @classmethod
+    def from_control(cls, sys, name: str = "") -> Plant:
+        """A plant from a python-control ``StateSpace`` or ``TransferFunction``."""
+        import control as ct
+
+        if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
+            raise TypeError(
+                f"Plant.from_control: sys must be a control.StateSpace or TransferFunction;"
+                f" got {type(sys).__name__}"
+            )
+        if isinstance(sys, ct.TransferFunction):
+            sys = ct.tf2ss(sys)
+        dt = sys.dt
+        if dt is True:
+            raise TimeDomainError(
+                "Plant.from_control: sys is discrete with an unspecified sampling period"
+                " (dt=True); give it a number"
+            )
+        dt = None if (dt is None or dt == 0) else float(dt)
+        return cls(sys.A, sys.B, sys.C, sys.D, dt, name or getattr(sys, "name", "") or "")
+
+    # ------------------------------------------------------------------ basic facts
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def nu(self) -> int:
+        """Number of inputs."""
+        return self.B.shape[1]
+
+    @property
+    def ny(self) -> int:
+        """Number of outputs."""
+        return self.C.shape[0]
+
+    @property
+    def is_discrete(self) -> bool:
+        """True for a sampled plant (``dt`` set)."""
+        return self.dt is not None
+
+    def _label(self) -> str:
+        return f"Plant{f' {self.name!r}' if self.name else ''}"
+
+    def require_discrete(self, what: str) -> float:
+        """Return ``dt``, or raise ``TimeDomainError`` saying that ``what`` needs a sampled plant."""
+        if self.dt is None:
+            raise TimeDomainError(
+                f"{self._label()}: {what} needs a discrete-time plant; this one is continuous"
+                " (use discretize(T) first)"
+            )
+        return self.dt
+
+    def require_continuous(self, what: str) -> None:
+        """Raise ``TimeDomainError`` unless the plant is continuous-time."""
+        if self.dt is not None:
+            raise TimeDomainError(
+                f"{self._label()}: {what} needs a continuous-time plant; this one is discrete"
+                f" with dt={self.dt}"
+            )
+
+    def with_name(self, name: str) -> Plant:
+        """The same plant under another name."""
+        return Plant(self.A, self.B, self.C, self.D, self.dt, name)
+
+    def output(self, j: int) -> Plant:
+        """The plant restricted to output ``j``."""
+        if not 0 <= j < self.ny:
+            raise DimensionError(f"{self._label()}: output index must be in [0, {self.ny}); got {j}")
+        return Plant(self.A, self.B, self.C[j : j + 1], self.D[j : j + 1], self.dt, self.name)
+
+    def to_control(self):
+        """The python-control ``StateSpace`` of this plant (``dt=0`` when continuous)."""
+        import control as ct
+
+        return ct.ss(self.A, self.B, self.C, self.D, 0 if self.dt is None else self.dt)
+
+    def allclose(self, other: Plant, rtol: float = 1e-9, atol: float = 0.0) -> bool:
+        """Same matrices (to tolerance) and the same sampling period."""
+        if self.dt != other.dt:
+            return False
+        return all(
+            a.shape == b.shape and np.allclose(a, b, rtol=rtol, atol=atol)
+            for a, b in ((self.A, other.A), (self.B, other.B), (self.C, other.C), (self.D, other.D))
+        )
+
+    # ------------------------------------------------------------------ sampling
+    def discretize(self, T: float, method: str = "zoh") -> Plant:
+        r"""Sample with a zero-order hold at period ``T`` (Suzuki et al., eq. (2)).
+
+        .. math:: A_d = e^{A T}, \qquad B_d = \int_0^T e^{A t}\,dt\; B,
+
+        both read off one matrix exponential of ``[[A, B], [0, 0]] T`` (Van Loan).
+        """
+        self.require_continuous("discretize")
+        T = positive_float(self._label(), "T", T)
+        if method != "zoh":
+            raise ValueError(f"{self._label()}: discretize method must be 'zoh'; got {method!r}")
+        n, m = self.nx, self.nu
+        M = np.zeros((n + m, n + m))
+        M[:n, :n] = self.A
+        M[:n, n:] = self.B
+        E = sla.expm(M * T)
+        return Plant(E[:n, :n], E[:n, n:], self.C, self.D, T, self.name)
+
+    # ------------------------------------------------------------------ poles and zeros
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A``, sorted by decreasing modulus."""
+        p = np.linalg.eigvals(self.A) if self.nx else np.zeros(0, complex)
+        return p[np.argsort(-np.abs(p), kind="stable")]
+
+    def is_stable(self, margin: float = 0.0) -> bool:
+        """Asymptotic stability: poles in the open unit disc (discrete) or left half-plane."""
+        p = self.poles()
+        if p.size == 0:
+            return True
+        if self.is_discrete:
+            return bool(np.max(np.abs(p)) < 1.0 - margin)
+        return bool(np.max(p.real) < -margin)
+
+    def zeros(self) -> PlantZeros:
+        """Transmission zeros of each output and the invariant zeros of the system.
+
+        Square channels use the generalised eigenvalues of the Rosenbrock pencil
+        ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``; non-square systems (one input, two outputs)
+        use SLICOT's ``AB08ND`` through python-control, which needs slycot.
+        """
+        per = [_square_zeros(self.A, self.B, self.C[j : j + 1], self.D[j : j + 1])
+               if self.nu == 1 else _slicot_zeros(self.output(j)) for j in range(self.ny)]
+        if self.ny == self.nu:
+            inv = _square_zeros(self.A, self.B, self.C, self.D)
+        else:
+            inv = _slicot_zeros(self)
+        return PlantZeros(per_output=per, invariant=inv)
+
+    # ------------------------------------------------------------------ Markov parameters
+    def markov(self, n: int) -> np.ndarray:
+        r"""The first ``n`` Markov parameters, shape ``(n, ny, nu)``.
+
+        .. math:: h_0 = D, \qquad h_k = C A^{k-1} B \quad (k \ge 1).
+
+        For a sampled plant these are the impulse response; for a continuous one, the
+        derivatives of the impulse response at ``t = 0+``. Values below ``MARKOV_FLUSH`` times
+        the largest are set to zero (no subnormal numbers).
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise DimensionError(f"{self._label()}: markov(n) needs a positive integer; got {n!r}")
+        h = np.empty((n, self.ny, self.nu))
+        h[0] = self.D
+        v = self.B.copy()
+        A, C = self.A, self.C
+        for k in range(1, n):
+            h[k] = C @ v
+            v = A @ v
+            # stop early once the powers have decayed to nothing
+            if k > 2 * self.nx + 2 and not np.any(np.abs(v) > 1e-300):
+                h[k + 1 :] = 0.0
+                break
+        peak = np.max(np.abs(h)) if h.size else 0.0
+        if peak > 0:
+            h[np.abs(h) < MARKOV_FLUSH * peak] = 0.0
+        return h
+
+    @property
+    def relative_degrees(self) -> list[int]:
+        """Relative degree of each output: the index of its first non-zero Markov parameter."""
+        h = self.markov(self.nx + 2)
+        scale = _markov_scale(self.A, self.B, self.C, self.D, self.nx + 2)
+        out = []
+        for j in range(self.ny):
+            nz = [k for k in range(h.shape[0]) if np.max(np.abs(h[k, j])) > 1e-12 * scale[k, j]]
+            if not nz:
+                raise DimensionError(f"{self._label()}: output {j} has a zero transfer function")
+            out.append(nz[0])
+        return out
+
+    @property
+    def relative_degree(self) -> int:
+        """The relative degree ``r``: the first Markov parameter ``h_r`` that is non-zero.
+
+        For several outputs, the smallest over the outputs (the shift of the lifted trial).
+        """
+        return min(self.relative_degrees)
+
+    # ------------------------------------------------------------------ frequency domain
+    def frequency_response(self, w) -> np.ndarray:
+        r"""Complex response at angular frequencies ``w`` (rad/s), shape ``(len(w), ny, nu)``.
+
+        :math:`G(e^{j\omega T}) = C (e^{j\omega T} I - A)^{-1} B + D` for a sampled plant,
+        :math:`G(j\omega)` for a continuous one.
+        """
+        w = np.atleast_1d(as_real_array(self._label(), "w", w))
+        if w.ndim != 1:
+            raise DimensionError(f"{self._label()}: w must be 1-D; got shape {w.shape}")
+        z = np.exp(1j * w * self.dt) if self.is_discrete else 1j * w
+        return self.evaluate(z)
+
+    def evaluate(self, z) -> np.ndarray:
+        """Transfer matrix at complex points ``z`` (s or z), shape ``(len(z), ny, nu)``."""
+        z = np.atleast_1d(np.asarray(z, dtype=complex))
+        if self.nx == 0:
+            return np.broadcast_to(self.D, (z.size, self.ny, self.nu)).astype(complex)
+        # Hessenberg form: the same response, better conditioned solves
+        H, Q = sla.hessenberg(self.A, calc_q=True)
+        Bh, Ch = Q.T @ self.B, self.C @ Q
+        M = z[:, None, None] * np.eye(self.nx) - H[None]
+        X = np.linalg.solve(M, np.broadcast_to(Bh, (z.size, self.nx, self.nu)).astype(complex))
+        return Ch[None] @ X + self.D[None]
+
+    # ------------------------------------------------------------------ simulation
+    def simulate(self, u, x0=None, w=None) -> SimulationResult:
+        r"""Simulate a sampled plant: :math:`x(i+1) = A x(i) + B u(i) + w(i)`, :math:`y = Cx + Du`.
+
+        ``u`` is ``(n, nu)``; ``w`` (a state disturbance) is ``(n, nx)`` or ``None``.
+        """
+        self.require_discrete("simulate")
+        owner = self._label() + ".simulate"
+        u = as_real_array(owner, "u", u)
+        if u.ndim == 1 and self.nu == 1:
+            u = u[:, None]
+        check_shape(owner, "u", u, (None, self.nu))
+        n = u.shape[0]
+        x = np.zeros(self.nx) if x0 is None else as_real_array(owner, "x0", x0).reshape(-1)
+        check_shape(owner, "x0", x, (self.nx,))
+        bu = u @ self.B.T
+        if w is not None:
+            w = as_real_array(owner, "w", w)
+            check_shape(owner, "w", w, (n, self.nx))
+            bu = bu + w
+        X = np.empty((n + 1, self.nx))
+        X[0] = x
+        A_T = self.A.T
+        for i in range(n):
+            X[i + 1] = X[i] @ A_T + bu[i]
+        y = X[:n] @ self.C.T + u @ self.D.T
+        return SimulationResult(y=y, x=X)
+
+    def __repr__(self) -> str:
+        kind = "continuous" if self.dt is None else f"discrete, dt={self.dt:g}"
+        label = f" {self.name!r}" if self.name else ""
+        return f"<Plant{label}: {self.nx} states, {self.nu} input(s), {self.ny} output(s), {kind}>"
+
+
+def _is_list_of_polys(num) -> bool:
+    if isinstance(num, np.ndarray):
+        return num.ndim == 2
+    return isinstance(num, (list, tuple)) and len(num) > 0 and all(
+        isinstance(n, (list, tuple, np.ndarray)) for n in num
+    )
+
+
+def _markov_scale(A, B, C, D, n) -> np.ndarray:
+    """Size of each Markov parameter if nothing cancelled: |C| |A|^(k-1) |B| (per output)."""
+    a = max(np.linalg.norm(A, 2), 1e-300) if A.size else 0.0
+    b = np.linalg.norm(B, 2) if B.size else 0.0
+    out = np.empty((n, C.shape[0]))
+    for j in range(C.shape[0]):
+        c = np.linalg.norm(C[j]) if C.size else 0.0
+        out[0, j] = max(np.linalg.norm(D[j]), c * b, 1e-300)
+        for k in range(1, n):
+            out[k, j] = max(c * b * a ** (k - 1), 1e-300)
+    return out
+
+
+def _square_zeros(A, B, C, D) -> np.ndarray:
+    """Finite generalised eigenvalues of the Rosenbrock pencil of a square system."""
+    n, m = A.shape[0], B.shape[1]
+    if n == 0:
+        return np.zeros(0, complex)
+    M = np.block([[A, B], [C, D]])
+    N = np.zeros_like(M)
+    N[:n, :n] = np.eye(n)
+    alpha, beta = sla.eig(M, N, right=False, homogeneous_eigvals=True)
+    finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1.0)
+    z = alpha[finite] / beta[finite]
+    # a whole-plane degenerate pencil (det identically zero) is not expected for m outputs
+    del m
+    return np.sort_complex(z)
+
+
+def _slicot_zeros(plant: Plant) -> np.ndarray:
+    try:
+        import slycot  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - slycot is a dependency
+        raise ImportError(
+            "invariant zeros of a non-square system need slycot (SLICOT AB08ND);"
+            " pip install slycot"
+        ) from exc
+    import control as ct
+
+    sys = ct.ss(plant.A, plant.B, plant.C, plant.D, 0 if plant.dt is None else plant.dt)
+    return np.sort_complex(np.asarray(sys.zeros(), dtype=complex))

@@ -1,0 +1,461 @@
+r"""Learning stability: will the error shrink from trial to trial?
+
+Three families of criteria.
+
+1. **The frequency-domain criterion of Suzuki et al.** For a sampled plant :math:`G(z)` and a
+   learning filter :math:`H(z)`, the error obeys :math:`E_{k+1} = (I - G H) E_k` (eq. (7)), and by
+   Parseval the :math:`L_2` norm of the error decreases for every error when
+
+   .. math:: \sup_{0 \le \omega \le \pi/T} \bar\sigma\big(I - G(e^{j\omega T}) H(e^{j\omega T})\big) < 1
+      \quad \text{(eqs. (9)-(10))}.
+
+   With one input and several outputs :math:`I - G H` always has the eigenvalue 1, but the error
+   stays parallel to :math:`G`, and the criterion becomes
+   :math:`\| \lambda_1 \|_\infty = \sup_\omega |1 - H G| < 1` (eqs. (11)-(15)); with one output both
+   forms coincide. :func:`learning_criterion` computes it exactly (an H-infinity norm, by SLICOT's
+   ``AB13DD`` through python-control and slycot) or on a dense grid refined at the peak.
+
+2. **Lifted criteria** over a finite trial, for any operator with lifted matrices
+   :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}`: the spectral radius of the trial-to-trial map
+   (asymptotic convergence) and its induced 2-norm (monotone convergence).
+
+3. **Kim and Bien's conditions** :math:`\|I - \Gamma C B\| \le \rho < 1` (eqs. (9), (23)) with the
+   two-trial recursion :math:`x_{k+2} \le r x_{k+1} + s x_k` in a :math:`\lambda`-norm
+   (eqs. (17)-(19), (31)-(33)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize as opt
+
+from ._validation import positive_int, real_gain
+from .exceptions import DimensionError, TimeDomainError, UnstableSystemError
+from .filters import LearningFilter
+from .plants import Plant
+
+# --------------------------------------------------------------------------- H-infinity criterion
+
+
+@dataclass(frozen=True, eq=False)
+class CriterionResult:
+    r"""The learning criterion of Suzuki et al.
+
+    Attributes
+    ----------
+    value : float
+        :math:`\sup_{0\le\omega\le\pi/T}` of :math:`|1 - H G|` (one input) or
+        :math:`\bar\sigma(I - G H)` (square MIMO).
+    frequency : float
+        Where the supremum is reached (rad/s).
+    satisfied : bool
+        ``value < 1``: the :math:`L_2` norm of the error decreases at every trial.
+    form : str
+        ``"siso"``, ``"simo"`` (the :math:`\lambda_1` of eqs. (11)-(15)) or ``"mimo"`` (eq. (9)).
+    method : str
+        ``"exact"`` (H-infinity norm) or ``"grid"``.
+    """
+
+    value: float
+    frequency: float
+    satisfied: bool
+    form: str
+    method: str
+
+    def __repr__(self) -> str:
+        verdict = "satisfied" if self.satisfied else "NOT satisfied"
+        return (
+            f"<CriterionResult {self.form} {self.method}: sup = {self.value:.6g} at"
+            f" {self.frequency:.6g} rad/s, {verdict}>"
+        )
+
+
+def _as_rows(H) -> list[LearningFilter]:
+    if isinstance(H, LearningFilter):
+        return [H]
+    if isinstance(H, Sequence) and H and all(isinstance(h, LearningFilter) for h in H):
+        return list(H)
+    raise TypeError(
+        "learning_criterion: H must be a LearningFilter (one row) or a list of LearningFilter"
+        f" rows (square MIMO); got {type(H).__name__}"
+    )
+
+
+def _check_pair(plant: Plant, rows: list[LearningFilter]) -> str:
+    dt = plant.require_discrete("learning_criterion")
+    for k, h in enumerate(rows):
+        if not np.isclose(h.dt, dt, rtol=1e-12, atol=0):
+            raise TimeDomainError(
+                f"learning_criterion: H row {k} has dt={h.dt}, the plant dt={dt}"
+            )
+        if h.channels != plant.ny:
+            raise DimensionError(
+                f"learning_criterion: H row {k} must have {plant.ny} channel(s) (one per plant"
+                f" output); got {h.channels}"
+            )
+    if len(rows) != plant.nu:
+        raise DimensionError(
+            f"learning_criterion: H must have {plant.nu} row(s) (one per plant input); got"
+            f" {len(rows)}"
+        )
+    if plant.nu == 1:
+        form = "siso" if plant.ny == 1 else "simo"
+    elif plant.nu == plant.ny:
+        form = "mimo"
+    else:
+        raise DimensionError(
+            f"learning_criterion: a plant with {plant.nu} inputs and {plant.ny} outputs is"
+            " neither single-input nor square"
+        )
+    if not plant.is_stable():
+        p = plant.poles()
+        raise UnstableSystemError(
+            f"learning_criterion: the plant {plant.name!r} is unstable (pole of modulus"
+            f" {np.max(np.abs(p)):.6g}: {p[0]:.6g}); the frequency-domain criterion needs a"
+            " stable G (close a feedback loop first, or use lifted_criteria over a finite trial)"
+        )
+    for k, h in enumerate(rows):
+        if not h.is_stable():
+            bad = [p for ps in h.poles() for p in ps if abs(p) >= 1]
+            raise UnstableSystemError(
+                f"learning_criterion: the learning filter row {k} {h.name!r} is unstable"
+                f" (poles {np.round(bad, 6).tolist()} on or outside the unit circle); 1 - H G has"
+                " no finite H-infinity norm"
+            )
+    return form
+
+
+def criterion_response(plant: Plant, H, w) -> np.ndarray:
+    r"""The criterion's frequency function at ``w`` (rad/s): :math:`|1 - HG|` or :math:`\bar\sigma(I - GH)`."""
+    rows = _as_rows(H)
+    form = _check_pair(plant, rows)
+    w = np.atleast_1d(np.asarray(w, dtype=float))
+    G = plant.frequency_response(w)  # (n, ny, nu)
+    Hm = np.concatenate([h.frequency_response(w) for h in rows], axis=1)  # (n, nu, ny)
+    if form in ("siso", "simo"):
+        return np.abs(1.0 - (Hm @ G)[:, 0, 0])
+    S = np.eye(plant.ny)[None] - G @ Hm
+    return np.linalg.svd(S, compute_uv=False)[:, 0]
+
+
+def _criterion_system(plant: Plant, rows: list[LearningFilter], form: str):
+    r"""The causal system :math:`z^{-\ell}(1 - H G)` (or :math:`z^{-\ell}(I - G H)`), python-control."""
+    import control as ct
+
+    dt = plant.dt
+    lead = max(h.lead for h in rows)
+    Hc = []
+    for h in rows:
+        c = h.causal_part()  # z^{-lead_h} H
+        # delay rows with a smaller lead so that all share z^{-lead}
+        extra = lead - h.lead
+        sys = c.to_control()
+        if extra:
+            sys = ct.ss(ct.tf([1.0], [1.0] + [0.0] * extra, dt)) * sys
+        Hc.append(sys)
+    Hsys = Hc[0] if len(Hc) == 1 else _stack_rows(Hc)
+    Gsys = plant.to_control()
+    if form in ("siso", "simo"):
+        loop = Hsys * Gsys  # 1 x 1
+        n_out = 1
+    else:
+        loop = Gsys * Hsys  # ny x ny
+        n_out = plant.ny
+    delay = ct.ss(ct.tf([1.0], [1.0] + [0.0] * lead, dt)) if lead else ct.ss([], [], [], 1.0, dt)
+    if n_out > 1:
+        delay = ct.append(*([delay] * n_out))
+    return delay - loop, lead
+
+
+def _stack_rows(systems):
+    """Stack single-output systems with the same inputs into one multi-output system."""
+    import control as ct
+
+    A = _blkdiag([s.A for s in systems])
+    B = np.vstack([s.B for s in systems])
+    C = _blkdiag([s.C for s in systems])
+    D = np.vstack([s.D for s in systems])
+    return ct.ss(A, B, C, D, systems[0].dt)
+
+
+def _blkdiag(mats):
+    import scipy.linalg as sla
+
+    return sla.block_diag(*mats)
+
+
+def _criterion_exact(plant: Plant, rows: list[LearningFilter], form: str) -> tuple[float, float]:
+    import control as ct
+
+    sys, _ = _criterion_system(plant, rows, form)
+    gpeak, fpeak = ct.linfnorm(sys, tol=1e-12)
+    return float(gpeak), float(fpeak)
+
+
+def _criterion_grid(
+    plant: Plant, rows: list[LearningFilter], n_grid: int, refine: int = 5
+) -> tuple[float, float]:
+    """Dense grid on ``[0, pi/T]``, then bounded scalar maximisation around the highest peaks."""
+    w_n = np.pi / plant.dt
+    w = np.linspace(0.0, w_n, n_grid)
+    f = criterion_response(plant, rows, w)
+    # local maxima of the sampled function, including the end points
+    interior = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
+    cand = np.unique(np.concatenate([[0, n_grid - 1], interior]))
+    cand = cand[np.argsort(-f[cand])][:refine]
+    best_val, best_w = -np.inf, 0.0
+    for k in cand:
+        lo, hi = w[max(k - 1, 0)], w[min(k + 1, n_grid - 1)]
+        res = opt.minimize_scalar(
+            lambda x: -criterion_response(plant, rows, [x])[0],
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-12 * w_n, "maxiter": 500},
+        )
+        for val, at in ((-res.fun, res.x), (f[k], w[k])):
+            if val > best_val:
+                best_val, best_w = float(val), float(at)
+    return best_val, best_w
+
+
+def learning_criterion(
+    plant: Plant, H, method: str = "exact", n_grid: int = 8192
+) -> CriterionResult:
+    r"""Suzuki et al.'s learning stability criterion, eq. (15) (eq. (9) for square MIMO).
+
+    .. math:: \| \lambda_1 \|_\infty = \sup_{0 \le \omega \le \pi/T} |1 - H(e^{j\omega T}) G(e^{j\omega T})| < 1
+
+    Parameters
+    ----------
+    plant : Plant
+        A stable sampled plant with one input (one or two outputs) or a square MIMO plant.
+    H : LearningFilter or list of LearningFilter
+        The learning operator, one row per plant input, one channel per plant output. It may be
+        non-causal (``lead > 0``): the exact method uses the causal :math:`z^{-\ell}(1 - HG)`,
+        which has the same magnitude on the unit circle.
+    method : {"exact", "grid"}
+        ``"exact"``: the H-infinity norm by SLICOT ``AB13DD`` (slycot), which copes with the
+        poles at the origin of the lead's delay. ``"grid"``: ``n_grid`` frequencies refined at
+        the highest peaks by bounded scalar optimisation.
+
+    Raises
+    ------
+    UnstableSystemError
+        If the plant or ``H`` is unstable: then :math:`1 - HG` has no finite norm and the
+        Parseval argument behind the criterion fails.
+    """
+    rows = _as_rows(H)
+    form = _check_pair(plant, rows)
+    if method == "exact":
+        value, freq = _criterion_exact(plant, rows, form)
+    elif method == "grid":
+        value, freq = _criterion_grid(plant, rows, positive_int("learning_criterion", "n_grid", n_grid))
+    else:
+        raise ValueError(f"learning_criterion: method must be 'exact' or 'grid'; got {method!r}")
+    return CriterionResult(value=value, frequency=freq, satisfied=value < 1.0, form=form, method=method)
+
+
+def unstable_zero_bound(plant: Plant) -> float:
+    r"""Suzuki et al., eqs. (16)-(17): :math:`\max |1 - H(z_0) G(z_0)| = 1` at an unstable zero.
+
+    Returns the largest modulus of the invariant zeros; when it is ``>= 1``, no stable ``H`` can
+    meet the criterion (maximum modulus principle on :math:`|z| \ge 1`).
+    """
+    z = plant.zeros().invariant
+    return float(np.max(np.abs(z))) if z.size else 0.0
+
+
+# --------------------------------------------------------------------------- lifted criteria
+
+
+@dataclass(frozen=True, eq=False)
+class LiftedCriteria:
+    r"""Convergence of a lifted learning law over one finite trial.
+
+    Attributes
+    ----------
+    spectral_radius : float
+        Of the error map :math:`M_0 = I - G L_0` (one-trial laws) or of the block companion
+        :math:`\begin{pmatrix} I - G L_0 & -G L_1 \\ I & 0 \end{pmatrix}` (two-trial laws).
+        Below 1: the error converges for every initial error.
+    induced_norm : float
+        :math:`\|M_0\|_2` for one-trial laws; :math:`\|M_0\|_2 + \|G L_1\|_2` for two-trial laws,
+        a bound under which :math:`\max(\|e_{k+1}\|, \|e_k\|)` decreases every trial.
+    asymptotic, monotone : bool
+        ``spectral_radius < 1`` and ``induced_norm < 1``.
+    method : str
+        How the eigenvalues were found: ``"triangular"`` (exactly, from the diagonals, when the
+        maps are lower triangular, i.e. causal) or ``"eig"`` (dense eigenvalues; for highly
+        non-normal maps these carry rounding errors of the size of the pseudospectra).
+    """
+
+    spectral_radius: float
+    induced_norm: float
+    asymptotic: bool
+    monotone: bool
+    method: str
+
+
+def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None) -> LiftedCriteria:
+    r"""Spectral radius and induced norm of the trial-to-trial error map.
+
+    With :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}` and :math:`e = r - G u - d`,
+
+    .. math:: e_{k+1} = (I - G L_0) e_k - G L_1 e_{k-1}.
+    """
+    G = np.asarray(G, dtype=float)
+    L0 = np.asarray(L0, dtype=float)
+    if G.shape[::-1] != L0.shape:
+        raise DimensionError(f"lifted_criteria: L0 must have shape {G.shape[::-1]}; got {L0.shape}")
+    n = G.shape[0]
+    M0 = np.eye(n) - G @ L0
+    M1 = None if L1 is None or not np.any(L1) else -G @ np.asarray(L1, dtype=float)
+    tri = np.allclose(M0, np.tril(M0), atol=0, rtol=0) and (
+        M1 is None or np.allclose(M1, np.tril(M1), atol=0, rtol=0)
+    )
+    if M1 is None:
+        rho = float(np.max(np.abs(np.diag(M0)))) if tri else float(np.max(np.abs(np.linalg.eigvals(M0))))
+        norm = float(np.linalg.norm(M0, 2))
+    else:
+        if tri:
+            a, b = np.diag(M0), np.diag(M1)
+            # per diagonal entry: lambda^2 - a lambda - b = 0
+            disc = np.sqrt((a**2 + 4 * b).astype(complex))
+            rho = float(np.max(np.maximum(np.abs((a + disc) / 2), np.abs((a - disc) / 2))))
+        else:
+            comp = np.block([[M0, M1], [np.eye(n), np.zeros((n, n))]])
+            rho = float(np.max(np.abs(np.linalg.eigvals(comp))))
+        norm = float(np.linalg.norm(M0, 2) + np.linalg.norm(M1, 2))
+    return LiftedCriteria(
+        spectral_radius=rho,
+        induced_norm=norm,
+        asymptotic=rho < 1.0,
+        monotone=norm < 1.0,
+        method="triangular" if tri else "eig",
+    )
+
+
+# --------------------------------------------------------------------------- Kim and Bien
+
+
+@dataclass(frozen=True, eq=False)
+class KimBienConditions:
+    r"""Kim and Bien's convergence conditions for the law of eq. (5) or eq. (21).
+
+    Attributes
+    ----------
+    rho : float
+        :math:`\|I - \Gamma C B\|` (eqs. (9), (23)). Theorems 1 and 2 need ``rho < 1``.
+    h0, h1, a : float
+        :math:`\|\Gamma(CA + \Lambda C + \Phi C)\|\,\|B\|`, :math:`\|\Gamma\Phi\Theta C\|\,\|B\|`,
+        :math:`\|A\|` (eqs. (15), (30)).
+    time : str
+        ``"continuous"`` (eq. (17)) or ``"discrete"`` (eq. (32)).
+    horizon : float
+        The trial length ``T`` (s, continuous) or ``N`` (samples, discrete).
+    lambda_bound : float
+        The weight :math:`\lambda` of the :math:`\lambda`-norm at which ``r + s = 1`` (eqs. (19),
+        (33)): the recursion contracts for every :math:`\lambda` beyond it, on the side given
+        by ``lambda_side``. ``nan`` when ``rho >= 1`` (no weight works) or, discrete, when
+        ``a = 1`` (the weight :math:`a^{-\lambda i}` is then constant).
+    lambda_side : str
+        ``"above"`` (continuous, and discrete with ``a > 1``), ``"below"`` (discrete with
+        ``a < 1``, where the paper takes :math:`\lambda < 0`), or ``"any"`` (``h0 = h1 = 0``).
+    beta_bound : float
+        Discrete only: :math:`\beta = a^{\lambda - 1}` at the bound; ``r + s < 1`` for every
+        :math:`\beta` above it (``nan`` for a continuous plant).
+    satisfied : bool
+        ``rho < 1``: then a large enough :math:`\lambda` always exists and the law converges.
+    """
+
+    rho: float
+    h0: float
+    h1: float
+    a: float
+    time: str
+    horizon: float
+    lambda_bound: float
+    lambda_side: str
+    beta_bound: float
+    satisfied: bool
+
+    def factor(self, lam: float) -> float:
+        r"""The factor multiplying ``h0`` and ``h1`` in eq. (16) or (31) at weight ``lam``."""
+        if self.time == "continuous":
+            c = self.a - lam
+            T = self.horizon
+            return T if abs(c) < 1e-14 else float(np.expm1(c * T) / c)
+        beta = self.a ** (lam - 1.0)
+        return _geometric(beta, int(self.horizon))
+
+    def recursion(self, lam: float) -> tuple[float, float, float]:
+        r"""``(r, s, spectral radius)`` of :math:`x_{k+2} = r x_{k+1} + s x_k` at weight ``lam`` (eq. (18))."""
+        f = self.factor(lam)
+        r, s = self.rho + self.h0 * f, self.h1 * f
+        roots = np.roots([1.0, -r, -s])
+        return r, s, float(np.max(np.abs(roots)))
+
+
+def _geometric(beta: float, N: int) -> float:
+    r""":math:`(1 - \beta^{-N}) / (\beta - 1) = \sum_{m=1}^{N} \beta^{-m}` (eq. (31))."""
+    if abs(beta - 1.0) < 1e-12:
+        return float(N)
+    return float(-np.expm1(-N * np.log(beta)) / (beta - 1.0))
+
+
+def kim_bien_conditions(
+    plant: Plant, gamma, lam, phi, theta, horizon: float
+) -> KimBienConditions:
+    r"""Evaluate Kim and Bien's conditions for a continuous (eq. (17)) or discrete (eq. (32)) plant.
+
+    ``horizon`` is the trial length ``T`` in seconds for a continuous plant, or the number of
+    samples ``N`` for a discrete one. Gains are scalars or ``ny x ny`` matrices (``ny = nu``).
+    """
+    if plant.nu != plant.ny:
+        raise DimensionError(
+            f"kim_bien_conditions: the law needs as many inputs as outputs; got {plant.nu} inputs"
+            f" and {plant.ny} outputs"
+        )
+    m = plant.ny
+    Gm, Lm, Pm, Tm = (real_gain("kim_bien_conditions", n, v, (m, m))
+                      for n, v in (("gamma", gamma), ("lam", lam), ("phi", phi), ("theta", theta)))
+    A, B, C = plant.A, plant.B, plant.C
+    nB = np.linalg.norm(B, 2)
+    rho = float(np.linalg.norm(np.eye(m) - Gm @ C @ B, 2))
+    h0 = float(np.linalg.norm(Gm @ (C @ A + Lm @ C + Pm @ C), 2) * nB)
+    h1 = float(np.linalg.norm(Gm @ Pm @ Tm @ C, 2) * nB)
+    a = float(np.linalg.norm(A, 2))
+    time = "discrete" if plant.is_discrete else "continuous"
+    if time == "discrete":
+        horizon = positive_int("kim_bien_conditions", "horizon (N)", horizon)
+    cond = KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "none", np.nan, rho < 1.0)
+    if rho >= 1.0:
+        return cond
+    if h0 + h1 == 0.0:
+        return KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "any", np.nan, True)
+    target = (1.0 - rho) / (h0 + h1)
+    if time == "continuous":
+        g = lambda x: cond.factor(x) - target  # noqa: E731 - decreasing in x
+        lo, hi = a - 1.0, a + 1.0
+        while g(lo) < 0:
+            lo -= 2 * (hi - lo)
+        while g(hi) > 0:
+            hi += 2 * (hi - lo)
+        lam_b = float(opt.brentq(g, lo, hi, xtol=1e-12))
+        return KimBienConditions(rho, h0, h1, a, time, float(horizon), lam_b, "above", np.nan, True)
+    N = int(horizon)
+    gb = lambda b: _geometric(b, N) - target  # noqa: E731 - decreasing in beta
+    lo, hi = 1e-3, 2.0
+    while gb(lo) < 0:
+        lo /= 10
+    while gb(hi) > 0:
+        hi *= 10
+    beta = float(opt.brentq(gb, lo, hi, xtol=1e-14))
+    if abs(np.log(a)) < 1e-14:
+        return KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "none", beta, True)
+    lam_b = 1.0 + np.log(beta) / np.log(a)
+    side = "above" if a > 1 else "below"
+    return KimBienConditions(rho, h0, h1, a, time, float(horizon), float(lam_b), side, beta, True)
