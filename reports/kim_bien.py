@@ -49,9 +49,9 @@ def law(prob, phi=None, theta=None, lam=None, time="continuous"):
 
 
 def sweep_point(args):
-    """Figs. 2 and 3 at one ``(phi, theta)``: ``(sum_k=1..10 int|e_k|, int|e_10|)``."""
-    phi, theta = args
-    prob, _, _, lifted, ref = setup()
+    """Figs. 2 and 3 at one ``(problem_path, phi, theta)``: ``(sum_k int|e_k|, int|e_last|)``."""
+    path, phi, theta = args
+    prob, _, _, lifted, ref = setup(load_problem(path))
     n = int(prob.get("trial.n_trials"))
     hist = wb.run_trials(lifted, law(prob, phi, theta), ref, n)
     iae = hist.iae[:, 0]
@@ -106,8 +106,9 @@ def _grid(spec):
 
 
 # ----------------------------------------------------------------------------- the report
-def main(out_root: Path = OUT_DIR) -> Path:
-    prob, plant_c, plant, lifted, ref = setup()
+def main(out_root: Path = OUT_DIR, problem: str | Path = PROBLEM) -> Path:
+    """Build the report from ``problem`` (a name in ``problems/`` or a TOML path) into ``out_root``."""
+    prob, plant_c, plant, lifted, ref = setup(load_problem(problem))
     g = prob.get("operator")
     h, N = lifted.dt, lifted.N
     n_trials = int(prob.get("trial.n_trials"))
@@ -210,7 +211,7 @@ on the diagonal), but its induced 2-norm bound is `{lc.induced_norm:.4g}`
 
     # -------------------------------------------------------------- Figs. 2, 3: the sweep
     phis, thetas = _grid(prob.get("sweep.phi")), _grid(prob.get("sweep.theta"))
-    points = [(p, q) for p in phis for q in thetas]
+    points = [(str(prob.path), p, q) for p in phis for q in thetas]
     res = np.array(sweep(sweep_point, points, workers=int(prob.get("sweep.workers"))))
     S = res[:, 0].reshape(len(phis), len(thetas))
     E10 = res[:, 1].reshape(len(phis), len(thetas))

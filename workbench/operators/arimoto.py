@@ -94,7 +94,7 @@ class Arimoto(LearningOperator):
         return self
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
-        """``(L0, None)`` with :math:`L_0 = I_N \otimes (\Gamma_p + \Gamma_d/T) - S \otimes \Gamma_d/T`."""
+        r"""``(L0, None)`` with :math:`L_0 = I_N \otimes (\Gamma_p + \Gamma_d/T) - S \otimes \Gamma_d/T`."""
         lifted = self._check_designed("lifted_matrices")
         if self._L0 is None:
             N = lifted.N
