@@ -116,7 +116,11 @@ class LiftedSystem:
         if "Gw" not in self._cache:
             p = self.plant
             h = Plant(p.A, np.eye(p.nx), p.C, np.zeros((p.ny, p.nx)), p.dt).markov(self.N + self.r)
-            self._cache["Gw"] = block_toeplitz(h, self.N, self.r)
+            # w(l) reaches y(i + r) through h_{i - l + r} for every l < i + r: for r >= 2 that
+            # includes r - 1 blocks above the diagonal (the input map G has none: h_k = 0, k < r)
+            k = np.arange(self.N)[:, None] - np.arange(self.N)[None, :] + self.r
+            blocks = np.where((k >= 0)[:, :, None, None], h[np.clip(k, 0, None)], 0.0)
+            self._cache["Gw"] = blocks.transpose(0, 2, 1, 3).reshape(self.N * p.ny, self.N * p.nx)
         return self._cache["Gw"]
 
     @property
@@ -162,11 +166,12 @@ class LiftedSystem:
         """
         u = as_trial_signal("LiftedSystem.response", "u", u, self.N, self.nu)
         p = self.plant
+        if w is not None:
+            w = as_real_array("LiftedSystem.response", "w", w)
+            check_shape("LiftedSystem.response", "w", w, (self.N, p.nx))
         if self._use_dense():
             y = self.G @ vec(u) + self.d
             if w is not None:
-                w = as_real_array("LiftedSystem.response", "w", w)
-                check_shape("LiftedSystem.response", "w", w, (self.N, p.nx))
                 y = y + self.G_disturbance @ vec(w)
             return unvec(y, self.ny)
         u_ext = np.vstack([u, np.zeros((self.r, p.nu))])

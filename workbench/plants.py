@@ -103,7 +103,11 @@ class Plant:
         ny = C.shape[0]
         D = np.zeros((ny, nu)) if self.D is None else as_real_array(owner, "D", self.D)
         if D.ndim < 2:
-            D = np.broadcast_to(D, (ny, nu)).copy() if D.size == 1 else D.reshape(ny, -1)
+            if D.size == 1:
+                D = np.broadcast_to(D, (ny, nu)).copy()
+            elif ny > 0 and D.size % ny == 0:
+                D = D.reshape(ny, -1)
+            # otherwise check_shape below reports the size mismatch as a DimensionError
         check_shape(owner, "D", D, (ny, nu))
         if nu < 1 or ny < 1:
             raise DimensionError(f"{owner}: needs at least one input and one output")
@@ -181,7 +185,7 @@ class Plant:
                 " (dt=True); give it a number"
             )
         dt = None if (dt is None or dt == 0) else float(dt)
-        return cls(sys.A, sys.B, sys.C, sys.D, dt, name or getattr(sys, "name", "") or "")
+        return cls(sys.A, sys.B, sys.C, sys.D, dt, name)
 
     # ------------------------------------------------------------------ basic facts
     @property

@@ -403,7 +403,8 @@ def _geometric(beta: float, N: int) -> float:
     r""":math:`(1 - \beta^{-N}) / (\beta - 1) = \sum_{m=1}^{N} \beta^{-m}` (eq. (31))."""
     if abs(beta - 1.0) < 1e-12:
         return float(N)
-    return float(-np.expm1(-N * np.log(beta)) / (beta - 1.0))
+    with np.errstate(over="ignore"):  # beta << 1 over a long trial: the sum is +inf, on purpose
+        return float(-np.expm1(-N * np.log(beta)) / (beta - 1.0))
 
 
 def kim_bien_conditions(

@@ -31,6 +31,8 @@ def _gain(owner: str, name: str, value, nu: int, ny: int) -> np.ndarray:
     """A gain of shape ``(nu, ny)``; a scalar only where that is square (times the identity)."""
     g = as_real_array(owner, name, value)
     if g.ndim == 0:
+        if float(g) == 0.0:  # a zero gain (the default d of PType, p of DType) fits any shape
+            return np.zeros((nu, ny))
         if nu != ny:
             raise DimensionError(
                 f"{owner}: {name} must be a ({nu}, {ny}) matrix for a plant with {nu} input(s) and"

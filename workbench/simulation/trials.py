@@ -172,6 +172,11 @@ def run_trials(
         return np.array(items) if items else np.zeros((0, N, width))
 
     E = stack(es, ny)
+    # 2-norms scaled by the sup, so that errors beyond 1e154 (divergence_threshold=inf) do not
+    # overflow in the squares
+    sup = np.max(np.abs(E), axis=(1, 2)) if len(es) else np.zeros(0)
+    scale = np.where(sup > 0, sup, 1.0)
+    l2 = scale * np.sqrt(np.sum((E / scale[:, None, None]) ** 2, axis=(1, 2)))
     return History(
         u=stack(us, nu),
         y=stack(ys, ny),
@@ -179,8 +184,8 @@ def run_trials(
         e_measured=stack(ems, ny),
         t=lifted.t_output,
         reference=ref,
-        sup_error=np.max(np.abs(E), axis=(1, 2)) if len(es) else np.zeros(0),
-        l2_error=np.sqrt(np.sum(E**2, axis=(1, 2))),
+        sup_error=sup,
+        l2_error=l2,
         iae=integral_abs(E, lifted.dt) if len(es) else np.zeros((0, ny)),
         diverged_at=diverged,
     )

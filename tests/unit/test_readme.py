@@ -1,0 +1,26 @@
+"""The README's API tour runs, and its numbers agree with independent checks."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def test_readme_tour_runs_and_is_right(capsys):
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert blocks, "the README has a python example"
+    ns: dict = {}
+    exec(compile(blocks[0], "README.md", "exec"), ns)
+    hist, crit, trial = ns["history"], ns["crit"], ns["trial"]
+    assert np.all(np.diff(hist.iae[:, 0]) < 0)
+    assert trial.G.shape == (1000, 1000)
+    # Suzuki's 12 ms design meets the criterion (his Fig. 4(a)); check the value on a dense grid
+    w = np.linspace(0, np.pi / 0.012, 200001)
+    z = np.exp(1j * w * 0.012)
+    G = 9.19e-5 * np.polyval(np.poly([-0.981, -0.00425]), z) / np.polyval(
+        np.real(np.poly([0.546 + 0.449j, 0.546 - 0.449j, 0.0156])), z)
+    H = np.polyval(np.poly([0.0114, 0.276]), z) / (2.12e-4 * np.polyval(np.poly([-0.536]), z))
+    np.testing.assert_allclose(crit.value, np.max(np.abs(1 - H * G)), rtol=1e-6)
+    assert crit.satisfied

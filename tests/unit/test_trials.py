@@ -1,0 +1,271 @@
+"""The learning loop: histories against scipy simulations and independently built lifted maps."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+from tests.reference import lifted_plant
+from workbench import (
+    Arimoto,
+    KimBien,
+    LearningDivergenceWarning,
+    NotDesignedError,
+    Plant,
+    PType,
+    lift,
+    run_trials,
+)
+from workbench.signals import HeldNoise, WhiteNoise, polynomial
+
+T = 0.001
+N = 200
+KB = Plant.from_ss([[0.0, 1.0], [-1.0, -2.0]], [[0.0], [1.0]], [[0.0, 1.0]]).discretize(T)
+KB_SIMO = Plant.from_ss([[0.0, 1.0], [-1.0, -2.0]], [[0.0], [1.0]], np.eye(2)).discretize(T)
+CB = float((KB.C @ KB.B)[0, 0])
+# a first-order plant with fast decay: P-type learning converges monotonically for |1 - g b| < 1 - ...
+FO_A, FO_B, FO_DT = 0.2, 0.5, 0.01
+FO = Plant.from_tf([FO_B], [1.0, -FO_A], FO_DT)
+
+
+def ref_kb(plant: Plant = KB, n: int = N) -> np.ndarray:
+    t = (np.arange(n) + 1) * plant.dt
+    y = 12 * t * (1 - t)  # Kim and Bien's reference on the output grid
+    return np.repeat(y[:, None], plant.ny, axis=1)
+
+
+def dlsim_paired(plant: Plant, u: np.ndarray, r: int, x0=None, w=None) -> np.ndarray:
+    """``y(i + r)`` for ``i = 0..N-1`` by scipy.signal.dlsim (a state disturbance as extra inputs)."""
+    A, B, C, D = (np.array(m) for m in (plant.A, plant.B, plant.C, plant.D))
+    n = u.shape[0]
+    inputs = np.vstack([u, np.zeros((r, u.shape[1]))])
+    if w is not None:
+        B = np.hstack([B, np.eye(A.shape[0])])
+        D = np.hstack([D, np.zeros((C.shape[0], A.shape[0]))])
+        inputs = np.hstack([inputs, np.vstack([w, np.zeros((r, A.shape[0]))])])
+    _, y, _ = sig.dlsim((A, B, C, D, plant.dt), inputs, x0=x0)
+    y = np.asarray(y).reshape(n + r, -1)
+    return y[r:]
+
+
+# --------------------------------------------------------------------------- shapes and bookkeeping
+
+
+@pytest.mark.parametrize("plant", [KB, KB_SIMO], ids=["siso", "simo"])
+def test_history_shapes_and_bookkeeping(plant):
+    K = 4
+    op = PType(0.5 / CB) if plant.ny == 1 else Arimoto(p=[[5.0, 0.3 / CB]], d=[[0.0, 0.0]])
+    ref = ref_kb(plant)
+    h = run_trials(plant, op, ref, K)
+    nu, ny = plant.nu, plant.ny
+    assert h.n_trials == K and h.diverged_at is None
+    assert h.u.shape == (K, N, nu)
+    assert h.y.shape == h.e.shape == h.e_measured.shape == (K, N, ny)
+    assert h.t.shape == (N,) and h.reference.shape == (N, ny)
+    assert h.sup_error.shape == h.l2_error.shape == (K,)
+    assert h.iae.shape == (K, ny)
+    np.testing.assert_allclose(h.t, (np.arange(N) + 1) * T, rtol=1e-14)
+    np.testing.assert_array_equal(h.reference, ref)
+    np.testing.assert_array_equal(h.u[0], np.zeros((N, nu)))
+    np.testing.assert_allclose(h.e, ref[None] - h.y, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(h.e_measured, h.e)  # no noise
+    E = h.e
+    np.testing.assert_allclose(h.sup_error, [np.max(np.abs(E[k])) for k in range(K)], rtol=1e-14)
+    np.testing.assert_allclose(h.l2_error, [np.sqrt(np.sum(E[k] ** 2)) for k in range(K)], rtol=1e-13)
+    # integral of the absolute error: T sum_i |e(i)|, per trial and output
+    iae = np.array([[T * sum(abs(E[k, i, j]) for i in range(N)) for j in range(ny)] for k in range(K)])
+    np.testing.assert_allclose(h.iae, iae, rtol=1e-12)
+
+
+def test_reference_callable_with_a_lifted_system_and_u0():
+    lifted = lift(KB, N)
+    u0 = np.full((N, 1), 0.3)
+    h = run_trials(lifted, PType(0.5 / CB), polynomial([-12, 12, 0]), 3, u0=u0)
+    np.testing.assert_allclose(h.reference[:, 0], 12 * h.t * (1 - h.t), rtol=1e-13, atol=1e-15)
+    np.testing.assert_array_equal(h.u[0], u0)
+    with pytest.raises(TypeError):
+        run_trials(KB, PType(1.0), polynomial([1.0, 0.0]), 2)  # with a Plant the length is unknown
+
+
+def test_operator_designed_for_another_trial_is_refused():
+    op = PType(1.0).design(lift(KB, N + 10))
+    with pytest.raises(NotDesignedError, match="another trial"):
+        run_trials(KB, op, ref_kb(), 2)
+
+
+# --------------------------------------------------------------------------- against scipy
+
+
+@pytest.mark.parametrize("plant", [KB, KB_SIMO, FO], ids=["kim-bien", "simo", "first-order"])
+def test_recorded_output_equals_dlsim_of_applied_input(plant):
+    n = 120
+    op = PType(0.8 / CB) if plant is KB else (Arimoto(p=[[2.0, 0.5 / CB]], d=[[0.0, 0.0]])
+                                              if plant is KB_SIMO else PType(0.8 / FO_B))
+    ref = np.sin(np.linspace(0, 3, n))[:, None] * np.ones((1, plant.ny))
+    h = run_trials(plant, op, ref, 5)
+    r = plant.relative_degree
+    for k in range(h.n_trials):
+        y = dlsim_paired(plant, h.u[k], r)
+        np.testing.assert_allclose(h.y[k], y, rtol=1e-10, atol=1e-12 * max(1.0, np.max(np.abs(y))))
+
+
+R2 = Plant.from_tf([1.0], [1.0, -1.1, 0.3], 0.01)  # relative degree 2
+
+
+@pytest.mark.parametrize(("plant", "x0"), [(KB, [0.2, -0.5]), (R2, [0.1, 0.3])], ids=["r=1", "r=2"])
+@pytest.mark.parametrize("n", [100, 4100], ids=["dense", "long"])
+def test_nonzero_initial_state_and_state_disturbance_match_dlsim(plant, x0, n):
+    """A state disturbance w(i) enters x(i + 1); beyond DENSE_LIMIT the trial is simulated."""
+    x0 = np.array(x0)
+    r = plant.relative_degree
+    lifted = lift(plant, n, x0=x0)
+    w = np.random.default_rng(4).standard_normal((n, 2)) * 1e-3
+    cb = float(plant.markov(r + 1)[r, 0, 0])
+    h = run_trials(lifted, PType(0.5 / cb), np.zeros((n, 1)), 3, disturbance=w)
+    for k in range(3):
+        y = dlsim_paired(plant, h.u[k], r, x0=x0, w=w)
+        np.testing.assert_allclose(h.y[k], y, rtol=1e-9, atol=1e-12 * max(1.0, np.max(np.abs(y))))
+
+
+@pytest.mark.parametrize(("plant", "n", "trials"), [(FO, 60, 12), (KB, N, 4)],
+                         ids=["first-order", "kim-bien"])
+def test_p_type_with_gain_one_over_cb_follows_the_lifted_error_map(plant, n, trials):
+    r"""e_{k+1} = (I - G L0) e_k with G from Markov parameters C A^{k-1} B and L0 = I / CB.
+
+    I - G / CB is strictly lower triangular (nilpotent): after k trials the first k samples of
+    the error are zero (up to rounding).
+    """
+    cb = float((plant.C @ plant.B)[0, 0])
+    t = (np.arange(n) + 1) * plant.dt
+    ref = np.sin(2 * np.pi * t / t[-1])[:, None] + 0.5
+    h = run_trials(plant, PType(1.0 / cb), ref, trials)
+    assert h.n_trials == trials
+    G = lifted_plant(plant.A, plant.B, plant.C, n, r=1)
+    M = np.eye(n) - G / cb
+    assert np.max(np.abs(np.diag(M))) < 1e-12 and np.max(np.abs(np.triu(M, 1))) == 0
+    # e_{k+1} = r - G u_{k+1} carries rounding of the size of r: the tolerance is relative to both
+    scale = max(np.max(np.abs(ref)), np.max(np.abs(h.e)))
+    for k in range(trials - 1):
+        pred = M @ h.e[k, :, 0]
+        np.testing.assert_allclose(h.e[k + 1, :, 0], pred, rtol=0, atol=1e-10 * scale)
+    for k in range(1, trials):
+        assert np.max(np.abs(h.e[k, :k, 0])) <= 1e-10 * scale
+    # the first-order plant's map has norm < 1: the error decreases monotonically
+    if plant is FO:
+        assert np.all(np.diff(h.l2_error) < 0)
+
+
+def test_kim_bien_in_the_loop_uses_the_previous_measured_error():
+    n = 80
+    lifted = lift(KB, n)
+    op = KimBien(0.7 / CB, lam=1.0, phi=0.5, theta=0.8)
+    noise = WhiteNoise(1e-3)
+    h = run_trials(lifted, op, ref_kb(KB, n), 5, noise=noise, seed=8)
+    S = np.eye(n, k=-1)
+    g = 0.7 / CB
+    L0, L1 = g * (np.eye(n) + 1.5 * S), -g * 0.4 * S
+    em = h.e_measured[:, :, 0]
+    np.testing.assert_allclose(h.u[1, :, 0], h.u[0, :, 0] + L0 @ em[0], rtol=1e-12, atol=1e-12)
+    for k in range(1, 4):
+        np.testing.assert_allclose(h.u[k + 1, :, 0], h.u[k, :, 0] + L0 @ em[k] + L1 @ em[k - 1],
+                                   rtol=1e-10, atol=1e-10 * np.max(np.abs(h.u[k + 1])))
+
+
+# --------------------------------------------------------------------------- noise and seeds
+
+
+class RecordingNoise:
+    """A noise generator that records what it hands out."""
+
+    def __init__(self, std: float):
+        self.std, self.drawn, self.trials = std, [], []
+
+    def __call__(self, k, rng, shape):
+        v = rng.standard_normal(shape) * self.std
+        self.drawn.append(v)
+        self.trials.append(k)
+        return v
+
+
+def test_measurement_noise_reaches_the_law_not_the_true_error():
+    n = 60
+    gain = 0.6 / FO_B
+    noise = RecordingNoise(0.05)
+    ref = np.ones((n, 1))
+    h = run_trials(FO, PType(gain), ref, 6, noise=noise, seed=1)
+    assert noise.trials == list(range(6))
+    for k in range(6):
+        v = noise.drawn[k]
+        y_true = dlsim_paired(FO, h.u[k], 1)
+        np.testing.assert_allclose(h.y[k], y_true, rtol=1e-12, atol=1e-14)  # y without noise
+        np.testing.assert_allclose(h.e[k], ref - y_true, rtol=1e-12, atol=1e-14)  # the true error
+        np.testing.assert_allclose(h.e_measured[k], h.e[k] - v, rtol=0, atol=1e-15)
+        if k < 5:  # the law saw the measured error
+            np.testing.assert_allclose(h.u[k + 1], h.u[k] + gain * h.e_measured[k], rtol=0, atol=1e-14)
+    assert not np.allclose(h.e_measured, h.e)
+    np.testing.assert_allclose(h.sup_error, np.max(np.abs(h.e), axis=(1, 2)))
+
+
+@pytest.mark.parametrize("noise", [WhiteNoise(0.01), HeldNoise(0.02, hold=5)], ids=["white", "held"])
+def test_same_seed_same_history_different_seed_different(noise):
+    n = 60
+    run = lambda seed: run_trials(FO, PType(0.5 / FO_B), np.ones((n, 1)), 5, noise=noise, seed=seed)  # noqa: E731
+    a, b, c = run(123), run(123), run(124)
+    for f in ("u", "y", "e", "e_measured", "l2_error", "iae"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    assert not np.allclose(a.e_measured, c.e_measured)
+    assert not np.allclose(a.u[1:], c.u[1:])
+    np.testing.assert_array_equal(a.u[0], c.u[0])  # the first input does not depend on the noise
+    np.testing.assert_array_equal(a.e[0], c.e[0])
+
+
+# --------------------------------------------------------------------------- divergence
+
+
+def _divergent_run(n_trials, **kwargs):
+    # |1 - g b| = |1 - 4| = 3 > 1: the diagonal of I - G L0 alone grows the error 3x per trial
+    return run_trials(FO, PType(4.0 / FO_B), np.ones((50, 1)), n_trials, **kwargs)
+
+
+def test_divergence_warns_names_the_trial_and_stops_before_it():
+    with pytest.warns(LearningDivergenceWarning, match=r"diverged at trial \d+ of 200") as rec:
+        h = _divergent_run(200)
+    k = h.diverged_at
+    assert k is not None and 0 < k < 200
+    assert h.n_trials == k and h.u.shape[0] == h.e.shape[0] == h.sup_error.shape[0] == k
+    msg = str(rec[0].message)
+    assert re.search(rf"trial {k + 1} of 200", msg) and f"the {k} trial(s) before it" in msg
+    assert np.all(h.sup_error <= 1e12) and np.all(np.isfinite(h.e))
+    assert h.sup_error[-1] > 1e11 / 3  # the last recorded trial was within one growth step
+    # the recorded trials are those of a shorter run that stops before the blow-up
+    short = _divergent_run(k)
+    assert short.diverged_at is None
+    np.testing.assert_array_equal(short.e, h.e)
+
+
+def test_divergence_by_overflow_with_no_threshold():
+    with pytest.warns(LearningDivergenceWarning, match=r"diverged at trial \d+.*not finite") as rec:
+        h = _divergent_run(5000, divergence_threshold=np.inf)
+    assert [type(w.message) for w in rec] == [LearningDivergenceWarning]  # no RuntimeWarning
+    assert h.diverged_at is not None and h.n_trials == h.diverged_at
+    assert np.all(np.isfinite(h.e)) and np.all(np.isfinite(h.u))
+    last = h.e[-1, :, 0]
+    assert np.max(np.abs(last)) > 1e250
+    # finite errors have finite norms (scaled by hand: no overflow in the squares)
+    m = np.max(np.abs(last))
+    assert h.l2_error[-1] == pytest.approx(m * np.sqrt(np.sum((last / m) ** 2)), rel=1e-12)
+    assert np.all(np.isfinite(h.l2_error)) and np.all(np.isfinite(h.iae))
+
+
+def test_divergence_warning_is_an_error_by_default_in_the_suite():
+    with pytest.raises(LearningDivergenceWarning):
+        _divergent_run(200)
+
+
+def test_convergent_gain_does_not_warn():
+    h = run_trials(FO, PType(0.8 / FO_B), np.ones((50, 1)), 60)
+    assert h.diverged_at is None and h.n_trials == 60
+    assert h.sup_error[-1] < 1e-8 * h.sup_error[0]

@@ -1,0 +1,217 @@
+r"""Position + velocity learning operators for a single-input two-output joint (Suzuki et al., section 4).
+
+With the position and velocity errors both available, the plant is
+
+.. math:: G(z) = \frac{g_n(z)}{d_g(z)} \begin{pmatrix} g_1(z) \\ g_2(z) \end{pmatrix} \quad \text{(eq. (22))},
+
+and a row :math:`H = (h_1, h_2)/d_h` gives the learning gain
+
+.. math:: H G = \frac{g_n\,(h_1 g_1 + h_2 g_2)}{d_h\, d_g} = \frac{g_n\, a}{d_h\, d_g} \quad \text{(eqs. (24)-(26))}.
+
+When :math:`g_1, g_2` are coprime, the Bezout identity :math:`h_1 g_1 + h_2 g_2 = a` has a solution for
+every :math:`a(z)`, so the zeros of :math:`H G` can be put anywhere, and an unstable zero of the
+position channel no longer blocks learning (compare eqs. (16)-(17)).
+
+Two designs:
+
+- :func:`bezout_operator`: the user gives the zeros of :math:`a` (or leaves the default
+  :math:`a = d_g`, the exact inverse of the model through both outputs); :math:`d_h = 1`, so
+  :math:`H` is polynomial (a non-causal FIR filter).
+- :func:`pseudo_inverse_operator`: eq. (28), :math:`H = B_m^{+}(zI - A_m) C^{-1}` with
+  :math:`B_m^{+} = (B_m^T B_m)^{-1} B_m^T` (the ``+`` lost in the OCR) for a two-state model
+  :math:`(A_m, B_m, C)` with :math:`C` invertible; then :math:`H G_m = 1`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from ..filters import LearningFilter
+from ..plants import Plant
+
+
+@dataclass(frozen=True, eq=False)
+class PositionVelocityDesign:
+    """A position + velocity learning operator and how it was made.
+
+    Attributes
+    ----------
+    filter : LearningFilter
+        The row ``H = (h1, h2) / d_h`` for ``learning_criterion``.
+    h1, h2, d_h : ndarray
+        Polynomials in ``z``, highest power first.
+    a : ndarray or None
+        The Bezout right-hand side ``h1 g1 + h2 g2`` (eq. (25)); ``None`` for the pseudo-inverse.
+    a_zeros : ndarray or None
+        Its zeros: the zeros of ``H G`` on the model (eq. (26)).
+    method : str
+        ``"bezout"`` or ``"pseudo_inverse"``.
+    """
+
+    filter: LearningFilter
+    h1: np.ndarray
+    h2: np.ndarray
+    d_h: np.ndarray
+    a: np.ndarray | None
+    a_zeros: np.ndarray | None
+    method: str
+
+
+def _check_simo(model: Plant, owner: str) -> float:
+    dt = model.require_discrete(owner)
+    if model.nu != 1 or model.ny != 2:
+        raise DimensionError(
+            f"{owner}: needs a model with one input and two outputs (position, velocity); got"
+            f" {model.nu} input(s) and {model.ny} output(s)"
+        )
+    return dt
+
+
+def model_polynomials(model: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""``(g1, g2, d_g)``: numerators of both outputs over the common denominator :math:`\det(zI - A)`.
+
+    Computed in state space: :math:`g_j(z) = \det(zI - A + b c_j) - \det(zI - A)` for strictly
+    proper channels (plus :math:`D_j \det(zI - A)`), which avoids a transfer-function conversion.
+    """
+    A, b = model.A, model.B
+    d = np.real(np.poly(A)) if model.nx else np.ones(1)
+    nums = []
+    for j in range(model.ny):
+        c = model.C[j : j + 1]
+        g = np.real(np.poly(A - b @ c)) - d  # det(zI - A + b c) - det(zI - A) = c adj(zI - A) b
+        g = g + model.D[j, 0] * d
+        nums.append(np.trim_zeros(np.where(np.abs(g) > 1e-13 * np.max(np.abs(g)), g, 0.0), "f"))
+    return nums[0], nums[1], d
+
+
+def bezout_operator(model: Plant, a_zeros=None, name: str = "position+velocity (Bezout)") -> PositionVelocityDesign:
+    r"""Solve :math:`h_1 g_1 + h_2 g_2 = a` (eq. (25)) for the model and return :math:`H = (h_1, h_2)`.
+
+    Parameters
+    ----------
+    model : Plant
+        Sampled, one input, outputs (position, velocity), with coprime numerators.
+    a_zeros : array_like, optional
+        The zeros of :math:`a(z)` (real, or complex in conjugate pairs), at most ``deg d_g`` of
+        them. :math:`a` is scaled so that :math:`a(1) = d_g(1)`: unit learning gain at zero
+        frequency on the model. Default: :math:`a = d_g`, so :math:`H G = 1` on the model.
+    """
+    from ..polynomials import bezout, poly_from_roots
+
+    dt = _check_simo(model, "bezout_operator")
+    g1, g2, d_g = model_polynomials(model)
+    if a_zeros is None:
+        a = d_g.copy()
+        zeros = np.roots(a)
+    else:
+        zeros = np.atleast_1d(np.asarray(a_zeros, dtype=complex))
+        if zeros.size > d_g.size - 1:
+            raise DimensionError(
+                f"bezout_operator: at most {d_g.size - 1} zeros of a(z) (the degree of d_g) keep H G"
+                f" proper; got {zeros.size}"
+            )
+        a = poly_from_roots(zeros)
+        a1 = np.polyval(a, 1.0)
+        if abs(a1) < 1e-12 * np.max(np.abs(a)):
+            raise DimensionError("bezout_operator: a zero of a(z) at z = 1 leaves no learning at zero frequency")
+        a = a * (np.polyval(d_g, 1.0) / a1)
+    h1, h2 = bezout(g1, g2, a)
+    filt = LearningFilter.from_tf([h1, h2], [np.ones(1), np.ones(1)], dt, name=name)
+    return PositionVelocityDesign(filt, np.asarray(h1), np.asarray(h2), np.ones(1), a, zeros, "bezout")
+
+
+def pseudo_inverse_operator(model: Plant, name: str = "position+velocity (pseudo-inverse)") -> PositionVelocityDesign:
+    r"""Eq. (28): :math:`H(z) = B_m^{+} (zI - A_m) C^{-1}`, :math:`B_m^{+} = (B_m^T B_m)^{-1} B_m^T`.
+
+    ``model`` has two states and outputs with an invertible ``C`` (angle and velocity measured).
+    Row entries are first-order polynomials, eq. (29): :math:`H = (g_0 (z - g_1),\ g_2 (z - g_3))`
+    when the second channel is written the same way.
+    """
+    dt = _check_simo(model, "pseudo_inverse_operator")
+    if model.nx != 2 or abs(np.linalg.det(model.C)) < 1e-14 * max(np.linalg.norm(model.C) ** 2, 1e-300):
+        raise DimensionError(
+            "pseudo_inverse_operator: needs a two-state model with an invertible C (eq. (28));"
+            f" got {model.nx} states"
+        )
+    Bp = np.linalg.pinv(model.B)  # (B^T B)^-1 B^T, 1 x 2
+    Ci = np.linalg.inv(model.C)
+    # H(z) = Bp (z I - A) Ci = z (Bp Ci) - Bp A Ci
+    lead_coef = (Bp @ Ci)[0]
+    const = (Bp @ model.A @ Ci)[0]
+    h1 = np.array([lead_coef[0], -const[0]])
+    h2 = np.array([lead_coef[1], -const[1]])
+    filt = LearningFilter.from_tf([h1, h2], [np.ones(1), np.ones(1)], dt, name=name)
+    return PositionVelocityDesign(filt, h1, h2, np.ones(1), None, None, "pseudo_inverse")
+
+
+def optimal_bezout_operator(
+    model: Plant,
+    evaluate_on: list[Plant],
+    n_grid: int = 2048,
+    q_degree: int = 0,
+    name: str = "position+velocity (Bezout, optimised)",
+) -> PositionVelocityDesign:
+    r"""The Bezout operator whose :math:`a(z)` and free parameter minimise the criterion over plants.
+
+    Every solution of eq. (25) is :math:`(h_1 + q g_2,\ h_2 - q g_1)` for the minimal one and a
+    polynomial :math:`q` (Wolovich, 1974); on the model all give the same :math:`H G = a / d_g`, on
+    another plant they do not. :math:`a` keeps the degree of :math:`d_g` and :math:`a(1) = d_g(1)`,
+    :math:`a = d_g + \sum_{k=1}^{m} \theta_k (z^k - 1)`; :math:`q` has degree ``q_degree``. The
+    objective is :math:`\max_{P} \sup_\omega |1 - H P|` over ``evaluate_on`` on ``n_grid``
+    frequencies, minimised by Nelder-Mead from :math:`a = d_g` with :math:`q = 0` and, for a
+    two-state model, also from the pseudo-inverse of eq. (28) (itself a member of the family).
+    Check the result with :func:`workbench.stability.learning_criterion`.
+    """
+    import scipy.optimize as opt
+
+    from ..polynomials import diophantine
+    from ..stability import criterion_response
+
+    dt = _check_simo(model, "optimal_bezout_operator")
+    if not evaluate_on:
+        raise DimensionError("optimal_bezout_operator: evaluate_on needs at least one plant")
+    g1, g2, d_g = model_polynomials(model)
+    m = d_g.size - 1
+    nq = int(q_degree) + 1
+    w = np.linspace(0.0, np.pi / dt, n_grid)
+    basis = np.zeros((m, m + 1))
+    for k in range(1, m + 1):
+        basis[k - 1, m - k] = 1.0
+        basis[k - 1, m] -= 1.0
+    scale = np.max(np.abs(d_g))
+    q_scale = max(np.max(np.abs(d_g)) / max(np.max(np.abs(g1)), np.max(np.abs(g2))), 1e-300)
+
+    def design(x):
+        a = d_g + scale * x[:m] @ basis
+        sol = diophantine(g1, g2, a)
+        h1, h2 = sol.general(q_scale * x[m:]) if np.any(x[m:]) else (sol.h1, sol.h2)
+        return a, h1, h2, LearningFilter.from_tf([h1, h2], [np.ones(1), np.ones(1)], dt, name=name)
+
+    def objective(x):
+        f = design(x)[3]
+        return max(float(np.max(criterion_response(P, f, w))) for P in evaluate_on)
+
+    starts = [np.zeros(m + nq)]
+    if model.nx == 2:
+        try:
+            pinv = pseudo_inverse_operator(model)
+            sol = diophantine(g1, g2, d_g)
+            # pinv: h2_pinv = h2_min - q g1  =>  q = (h2_min - h2_pinv) / g1
+            q, _ = np.polydiv(np.polysub(sol.h2, pinv.h2), g1)
+            x0 = np.zeros(m + nq)
+            x0[m + nq - min(nq, q.size):] = (q / q_scale)[-nq:]
+            starts.append(x0)
+        except Exception:  # noqa: BLE001 - the extra start is optional
+            pass
+    best_x, best_f = starts[0], objective(starts[0])
+    for x0 in starts:
+        res = opt.minimize(objective, x0, method="Nelder-Mead",
+                           options={"xatol": 1e-10, "fatol": 1e-10, "maxiter": 4000})
+        for x, f in ((x0, objective(x0)), (res.x, float(res.fun))):
+            if f < best_f:
+                best_x, best_f = x, f
+    a, h1, h2, filt = design(best_x)
+    return PositionVelocityDesign(filt, np.asarray(h1), np.asarray(h2), np.ones(1), a, np.roots(a), "bezout")
