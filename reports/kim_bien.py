@@ -320,6 +320,10 @@ disturbance, which is what the figures' captions show.
         warnings.simplefilter("always")
         h_lit = wb.run_trials(lifted_d, wb.KimBien(**lit), ref, 30)
     div = h_lit.diverged_at
+    if div is not None:
+        growth_text = f"the run overflowed the divergence threshold at trial {div + 1}"
+    else:
+        growth_text = f"largest error {float(np.max(h_lit.sup_error)):.3g}"
     rep.numbers["discrete"] = {
         "T": T, "N": Nd, "CB_d": cb_d,
         "equivalent_gains": eq, "equivalent_iae": h_eq.iae[:, 0], "max_input_difference_to_grid_law": same,
@@ -342,7 +346,7 @@ Sampled at `T = {T * 1e3:g} ms` ({Nd} samples), `C B_d = {cb_d:.5g}`.
 has `rho = {cond_lit.rho:.3g} < 1`, so Theorem 2 guarantees convergence, and the lifted spectral radius
 is `{lc_lit.spectral_radius:.3g}`; but the lifted induced-norm bound is `{lc_lit.induced_norm:.3g}`.
 The error grows by many orders of magnitude before any decrease:
-{'the run overflowed the divergence threshold at trial ' + str(div + 1) if div is not None else 'largest error ' + format(float(np.max(h_lit.sup_error)), '.3g')}
+{growth_text}
 ({len(caught)} divergence warning(s)). The lambda-norm proof hides this transient: the weight
 `a^(-lambda i)` with `lambda` far below zero ({cond_lit.lambda_bound:.3g}) shrinks late samples by a factor
 that no engineer would accept as a bound on the real error.

@@ -149,6 +149,21 @@ sign. Our `g0..g3` are the pseudo-inverse operator (28) written as `H = (g0 (z -
     ax.set(xlabel="T (ms)", ylabel="largest |zero| of G1(z)", title="Sampled zeros of the position channel")
     ax.legend()
     rep.figure("zeros_vs_T", fig, "Largest zero modulus of G1(z) against the sampling period")
+    # criteria against T: position (eq. (21)) and position + velocity (eq. (28)) over the sweep
+    Tc = np.geomspace(float(lo), float(hi), 60)
+    crit_pos, crit_pinv = [], []
+    for T in Tc:
+        G, Gm, _, _ = joint_models(prob, T)
+        crit_pos.append(wb.learning_criterion(G.output(0), position_operator(Gm)).value)
+        crit_pinv.append(wb.learning_criterion(G, pseudo_inverse_operator(Gm).filter).value)
+    rep.numbers["criterion_sweep"] = {"T": Tc, "position": crit_pos, "position_velocity_pinv": crit_pinv}
+    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    ax.loglog(Tc * 1e3, crit_pos, label="position, eq. (21)")
+    ax.loglog(Tc * 1e3, crit_pinv, label="position + velocity, eq. (28)")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set(xlabel="T (ms)", ylabel="sup |1 - H G|", title="Learning criterion against the sampling period")
+    ax.legend()
+    rep.figure("criterion_vs_T", fig, "The learning criterion of both designs against T")
     rep.section(
         "Sampled zeros",
         f"""
@@ -156,6 +171,11 @@ With the inductance (pole excess 3) the position channel has a zero outside the 
 `T < T* = {T_star * 1e3:.4f} ms`; it tends to `-2 - sqrt(3) = -3.73` as `T -> 0` (Astrom, Hagander and
 Sternby). Without the inductance (pole excess 2) the zero stays inside (it tends to -1 from inside:
 largest modulus {z2.max():.6f} over the sweep).
+
+Over {len(Tc)} periods from {lo * 1e3:g} to {hi * 1e3:g} ms, position-only learning meets the criterion
+for T above {min(t for t, c in zip(Tc, crit_pos, strict=True) if c < 1) * 1e3:.3g} ms only (largest value
+{max(crit_pos):.3g}); position + velocity learning (eq. (28)) meets it at every period (largest value
+{max(crit_pinv):.4f}).
 """,
     )
 
@@ -199,6 +219,10 @@ largest modulus {z2.max():.6f} over the sweep).
         f[1].legend(fontsize=7)
         rep.figure(stem, f[0], ttl)
     rep.numbers["designs"] = designs
+    coef_rows = [[f"{d['T'] * 1e3:g} ms", d["operator"], np.array2string(np.asarray(d["h1"]), precision=5),
+                  np.array2string(np.asarray(d["h2"]), precision=5),
+                  np.array2string(np.asarray(d.get("a_zeros", [])), precision=4) if "a_zeros" in d else "-"]
+                 for d in designs if "h1" in d]
     rep.numbers["eq16_17"] = eq1617
     rows = [[f"{d['T'] * 1e3:g} ms", d["operator"], d["criterion"], "yes" if d["criterion"] < 1 else "NO"]
             for d in designs]
@@ -209,8 +233,15 @@ largest modulus {z2.max():.6f} over the sweep).
 
 `position`: H of eq. (21), the inverse of G' (no inductance, `J = Jm`) applied to the true joint.
 `position_velocity`: the Bezout operator `H = (h1, h2)` (eq. (25), `d_h = 1`) on G' whose `a(z)` is chosen
-to minimise the criterion on the true joint; `position_velocity_model_inverse`: the same with `a = d_g`
+to minimise the criterion on the true joint (so this design *uses the true joint*, as an upper bound of
+what the Bezout family can do; the other designs use only G'); `position_velocity_model_inverse`: the same with `a = d_g`
 (exact inverse of G' through both outputs); `position_velocity_pinv`: eq. (28).
+
+Coefficients (highest power of z first) and the zeros of `a(z)`:
+
+"""
+        + markdown_table(["T", "operator", "h1", "h2", "zeros of a"], coef_rows)
+        + """
 """
         + "\n".join(f"- Eqs. (16)-(17) at T = {e['T'] * 1e3:g} ms: zero `z0 = {e['z0'].real:.4f}`, "
                     f"`1 - H(z0) G(z0) = {abs(e['lambda1_at_z0']):.12f}`, so `sup |1 - H G| = "

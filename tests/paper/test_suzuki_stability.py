@@ -115,3 +115,26 @@ def test_placed_zeros_are_the_zeros_of_HG(prob):
     g1, g2, _ = wb.operators.bezout.model_polynomials(Gm)
     lhs = np.polyadd(np.polymul(d.h1, g1), np.polymul(d.h2, g2))
     np.testing.assert_allclose(np.trim_zeros(lhs, "f") / d.a[0], d.a / d.a[0], rtol=1e-8, atol=1e-12)
+
+
+def test_report_numbers(tmp_path):
+    """The report's designs and sweep: position+velocity below 1 at every T of the sweep."""
+    import json
+
+    out = rep.main(out_root=tmp_path)
+    numbers = json.loads((out / "numbers.json").read_text())
+    d = {(x["T"], x["operator"]): x["criterion"] for x in numbers["designs"]}
+    assert d[(0.002, "position")] > 1 and d[(0.002, "position_velocity")] < 1
+    assert d[(0.03, "position")] < 1
+    assert all(v < 1 for v in numbers["criterion_sweep"]["position_velocity_pinv"])
+    assert all(d[(T, "position_velocity")] < 1 for T in (0.002, 0.012, 0.03))
+    # the stated threshold is where the zero crosses the unit circle (independently, python-control)
+    import control as ct
+
+    motor = DCMotorJoint(**load_problem("suzuki_joint").get("motor")).plant().output(0)
+    T_star = numbers["zeros_sweep"]["T_threshold"]
+    for T, outside in ((0.99 * T_star, True), (1.01 * T_star, False)):
+        p = motor.discretize(T)
+        assert (np.max(np.abs(ct.ss(p.A, p.B, p.C, p.D, T).zeros())) > 1) == outside
+    for name in ("report.md", "zeros_vs_T.png", "fig4a_position.png", "fig4b_position_velocity.png"):
+        assert (out / "suzuki_stability" / name).exists() or (out / name).exists()

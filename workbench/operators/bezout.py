@@ -87,7 +87,9 @@ def model_polynomials(model: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return nums[0], nums[1], d
 
 
-def bezout_operator(model: Plant, a_zeros=None, name: str = "position+velocity (Bezout)") -> PositionVelocityDesign:
+def bezout_operator(
+    model: Plant, a_zeros=None, evaluate_on: list[Plant] | None = None, name: str = "position+velocity (Bezout)"
+) -> PositionVelocityDesign:
     r"""Solve :math:`h_1 g_1 + h_2 g_2 = a` (eq. (25)) for the model and return :math:`H = (h_1, h_2)`.
 
     Parameters
@@ -97,8 +99,16 @@ def bezout_operator(model: Plant, a_zeros=None, name: str = "position+velocity (
     a_zeros : array_like, optional
         The zeros of :math:`a(z)` (real, or complex in conjugate pairs), at most ``deg d_g`` of
         them. :math:`a` is scaled so that :math:`a(1) = d_g(1)`: unit learning gain at zero
-        frequency on the model. Default: :math:`a = d_g`, so :math:`H G = 1` on the model.
+        frequency on the model.
+    evaluate_on : list of Plant, optional
+        Without ``a_zeros``: choose :math:`a` (and the free parameter of the Bezout family) to
+        minimise the criterion over these plants (:func:`optimal_bezout_operator`).
+
+    Without either, :math:`a = d_g`: :math:`H G = 1` on the model, which minimises the criterion
+    there (to zero).
     """
+    if a_zeros is None and evaluate_on:
+        return optimal_bezout_operator(model, evaluate_on, name=name)
     from ..polynomials import bezout, poly_from_roots
 
     dt = _check_simo(model, "bezout_operator")
