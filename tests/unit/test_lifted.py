@@ -170,7 +170,8 @@ class TestAgainstSimulation:
         y = _dlsim(p, np.vstack([u, np.zeros((r, 1))]))
         _assert_rel(L.apply(u), y[r:], 1e-10)
         # the outputs skipped by the shift are zero from rest (to rounding: C B is ~1e-17, not 0)
-        np.testing.assert_allclose(y[:r], 0.0, atol=1e-12 * np.max(np.abs(y)))
+        rounding = np.linalg.norm(p.C) * np.linalg.norm(p.B) * np.max(np.abs(u))
+        np.testing.assert_allclose(y[:r], 0.0, atol=1e-12 * max(np.max(np.abs(y)), rounding))
 
     @pytest.mark.parametrize("r", [0, 1, 2, 3])
     def test_equals_control_forced_response(self, r):
