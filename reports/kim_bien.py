@@ -6,6 +6,7 @@ public API of the workbench. Run ``python -m reports.kim_bien``.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import matplotlib
@@ -48,10 +49,16 @@ def law(prob, phi=None, theta=None, lam=None, time="continuous"):
     )
 
 
+@functools.lru_cache(maxsize=4)
+def _setup_for(path: str):
+    """One problem load and one lifted ``G`` per problem and worker process, not one per sweep point."""
+    return setup(load_problem(path))
+
+
 def sweep_point(args):
     """Figs. 2 and 3 at one ``(problem_path, phi, theta)``: ``(sum_k int|e_k|, int|e_last|)``."""
     path, phi, theta = args
-    prob, _, _, lifted, ref = setup(load_problem(path))
+    prob, _, _, lifted, ref = _setup_for(path)
     n = int(prob.get("trial.n_trials"))
     hist = wb.run_trials(lifted, law(prob, phi, theta), ref, n)
     iae = hist.iae[:, 0]

@@ -40,17 +40,20 @@ def unvec(v: np.ndarray, width: int) -> np.ndarray:
     return np.asarray(v).reshape(-1, width)
 
 
-def block_toeplitz(h: np.ndarray, N: int, shift: int) -> np.ndarray:
-    r"""Lower block-Toeplitz matrix with block :math:`(i, l) = h_{i - l + \mathrm{shift}}`, ``i >= l``.
+def block_toeplitz(h: np.ndarray, N: int, shift: int, first: int | None = None) -> np.ndarray:
+    r"""Block-Toeplitz matrix with block :math:`(i, l) = h_{i - l + \mathrm{shift}}` where
+    :math:`i - l + \mathrm{shift} \ge \mathrm{first}`, zero elsewhere.
 
-    ``h`` has shape ``(>= N + shift, p, q)``; the result is ``(N p, N q)``. Built by one
+    ``first = shift`` (the default) keeps the blocks with ``i >= l``: the lower-triangular lifted
+    plant. ``first = 0`` also keeps the ``shift`` super-diagonals that a map whose Markov
+    parameters start at ``h_0`` needs (a state disturbance, for relative degree ``shift >= 2``).
+    ``h`` has shape ``(>= N + shift, p, q)``; the result is ``(N p, N q)``, built by one
     fancy-indexing gather (no Python loop over blocks).
     """
     p, q = h.shape[1:]
-    i = np.arange(N)[:, None]
-    l_idx = np.arange(N)[None, :]
-    k = i - l_idx
-    blocks = np.where((k >= 0)[:, :, None, None], h[np.clip(k, 0, None) + shift], 0.0)
+    k = np.arange(N)[:, None] - np.arange(N)[None, :] + shift
+    keep = k >= (shift if first is None else first)
+    blocks = np.where(keep[:, :, None, None], h[np.clip(k, 0, None)], 0.0)
     return blocks.transpose(0, 2, 1, 3).reshape(N * p, N * q)
 
 
@@ -118,9 +121,7 @@ class LiftedSystem:
             h = Plant(p.A, np.eye(p.nx), p.C, np.zeros((p.ny, p.nx)), p.dt).markov(self.N + self.r)
             # w(l) reaches y(i + r) through h_{i - l + r} for every l < i + r: for r >= 2 that
             # includes r - 1 blocks above the diagonal (the input map G has none: h_k = 0, k < r)
-            k = np.arange(self.N)[:, None] - np.arange(self.N)[None, :] + self.r
-            blocks = np.where((k >= 0)[:, :, None, None], h[np.clip(k, 0, None)], 0.0)
-            self._cache["Gw"] = blocks.transpose(0, 2, 1, 3).reshape(self.N * p.ny, self.N * p.nx)
+            self._cache["Gw"] = block_toeplitz(h, self.N, self.r, first=0)
         return self._cache["Gw"]
 
     @property

@@ -313,9 +313,7 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None)
     n = G.shape[0]
     M0 = np.eye(n) - G @ L0
     M1 = None if L1 is None or not np.any(L1) else -G @ np.asarray(L1, dtype=float)
-    tri = np.allclose(M0, np.tril(M0), atol=0, rtol=0) and (
-        M1 is None or np.allclose(M1, np.tril(M1), atol=0, rtol=0)
-    )
+    tri = not np.any(np.triu(M0, 1)) and (M1 is None or not np.any(np.triu(M1, 1)))
     if M1 is None:
         rho = float(np.max(np.abs(np.diag(M0)))) if tri else float(np.max(np.abs(np.linalg.eigvals(M0))))
         norm = float(np.linalg.norm(M0, 2))

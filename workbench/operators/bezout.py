@@ -178,44 +178,61 @@ def optimal_bezout_operator(
     import scipy.optimize as opt
 
     from ..polynomials import diophantine
-    from ..stability import criterion_response
 
     dt = _check_simo(model, "optimal_bezout_operator")
     if not evaluate_on:
         raise DimensionError("optimal_bezout_operator: evaluate_on needs at least one plant")
+    for P in evaluate_on:
+        if P.nu != 1 or P.ny != 2 or P.dt != dt:
+            raise DimensionError(
+                f"optimal_bezout_operator: every plant of evaluate_on needs one input, two outputs and"
+                f" dt={dt}; got {P!r}"
+            )
     g1, g2, d_g = model_polynomials(model)
     m = d_g.size - 1
     nq = int(q_degree) + 1
-    w = np.linspace(0.0, np.pi / dt, n_grid)
-    basis = np.zeros((m, m + 1))
-    for k in range(1, m + 1):
-        basis[k - 1, m - k] = 1.0
-        basis[k - 1, m] -= 1.0
     scale = np.max(np.abs(d_g))
     q_scale = max(np.max(np.abs(d_g)) / max(np.max(np.abs(g1)), np.max(np.abs(g2))), 1e-300)
+    # (h1, h2) is linear in (a, q): solve eq. (25) once per basis polynomial, then superpose.
+    #   a = d_g + scale sum_k x_k (z^k - 1),   q = q_scale sum_j x_(m+j) z^(nq-1-j)
+    cols1, cols2 = [], []
+    for k in range(m + 1):
+        a_k = d_g if k == 0 else scale * np.concatenate([[1.0], np.zeros(k - 1), [-1.0]])
+        sol = diophantine(g1, g2, a_k)
+        cols1.append(sol.h1)
+        cols2.append(sol.h2)
+    for j in range(nq):
+        z_j = q_scale * np.concatenate([[1.0], np.zeros(nq - 1 - j)])
+        cols1.append(np.polymul(z_j, g2))
+        cols2.append(-np.polymul(z_j, g1))
 
-    def design(x):
-        a = d_g + scale * x[:m] @ basis
-        sol = diophantine(g1, g2, a)
-        h1, h2 = sol.general(q_scale * x[m:]) if np.any(x[m:]) else (sol.h1, sol.h2)
-        return a, h1, h2, LearningFilter.from_tf([h1, h2], [np.ones(1), np.ones(1)], dt, name=name)
+    def columns(cols):
+        width = max(c.size for c in cols)
+        return np.stack([np.concatenate([np.zeros(width - c.size), c]) for c in cols], axis=1)
+
+    M1, M2 = columns(cols1), columns(cols2)  # h_i(x) = M_i @ [1, x]
+    w = np.linspace(0.0, np.pi / dt, n_grid)
+    z = np.exp(1j * w * dt)
+    V1, V2 = np.vander(z, M1.shape[0]) @ M1, np.vander(z, M2.shape[0]) @ M2
+    responses = [P.frequency_response(w)[:, :, 0] for P in evaluate_on]  # fixed: computed once
 
     def objective(x):
-        f = design(x)[3]
-        return max(float(np.max(criterion_response(P, f, w))) for P in evaluate_on)
+        c = np.concatenate([[1.0], x])
+        h1w, h2w = V1 @ c, V2 @ c
+        return max(float(np.max(np.abs(1.0 - h1w * G[:, 0] - h2w * G[:, 1]))) for G in responses)
 
     starts = [np.zeros(m + nq)]
     if model.nx == 2:
         try:
             pinv = pseudo_inverse_operator(model)
-            sol = diophantine(g1, g2, d_g)
-            # pinv: h2_pinv = h2_min - q g1  =>  q = (h2_min - h2_pinv) / g1
-            q, _ = np.polydiv(np.polysub(sol.h2, pinv.h2), g1)
+        except DimensionError:  # C not invertible: no pseudo-inverse start
+            pinv = None
+        if pinv is not None:
+            # eq. (28) is a member of the family: h2_pinv = h2_min - q g1  =>  q = (h2_min - h2_pinv) / g1
+            q, _ = np.polydiv(np.polysub(cols2[0], pinv.h2), g1)
             x0 = np.zeros(m + nq)
             x0[m + nq - min(nq, q.size):] = (q / q_scale)[-nq:]
             starts.append(x0)
-        except Exception:  # noqa: BLE001 - the extra start is optional
-            pass
     best_x, best_f = starts[0], objective(starts[0])
     for x0 in starts:
         res = opt.minimize(objective, x0, method="Nelder-Mead",
@@ -223,5 +240,9 @@ def optimal_bezout_operator(
         for x, f in ((x0, objective(x0)), (res.x, float(res.fun))):
             if f < best_f:
                 best_x, best_f = x, f
-    a, h1, h2, filt = design(best_x)
-    return PositionVelocityDesign(filt, np.asarray(h1), np.asarray(h2), np.ones(1), a, np.roots(a), "bezout")
+    c = np.concatenate([[1.0], best_x])
+    h1, h2 = M1 @ c, M2 @ c
+    a = d_g + scale * sum(best_x[k - 1] * np.concatenate([np.zeros(m - k), [1.0], np.zeros(k - 1), [-1.0]])
+                          for k in range(1, m + 1))
+    filt = LearningFilter.from_tf([h1, h2], [np.ones(1), np.ones(1)], dt, name=name)
+    return PositionVelocityDesign(filt, filt.num[0].copy(), filt.num[1].copy(), np.ones(1), a, np.roots(a), "bezout")
