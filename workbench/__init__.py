@@ -16,6 +16,10 @@ LearningFilter        a linear time-invariant, possibly non-causal, learning fil
 PType, DType, PDType, Arimoto
                       Arimoto-type laws on the last trial's error
 KimBien               Kim and Bien's law over two past trials (eq. (5) continuous, (21) discrete)
+NormOptimal           norm-optimal ILC: a convex programme per trial (cvxpy + clarabel) with input,
+                      rate, output and linear constraints; closed form or banded solve without them
+ModelInverse          the lifted model inverse, regularised / constrained as a least-squares programme
+Bounds, InputBounds   elementwise bounds for the programmes (``convex``)
 
 Stability (``stability``)
 -------------------------
@@ -34,7 +38,8 @@ problems.load_problem     a problem file (TOML) with the source of every value
 reporting.Report          report.md, figures and numbers.json with solver versions
 """
 
-from . import exceptions, operators, signals, stability
+from . import convex, exceptions, operators, signals, stability
+from .convex import Bounds, InputBounds, KKTCertificate
 from .exceptions import (
     DimensionError,
     ImproperError,
@@ -50,7 +55,7 @@ from .exceptions import (
 )
 from .filters import LearningFilter
 from .lifted import LiftedSystem, lift, unvec, vec
-from .operators import Arimoto, DType, KimBien, LearningOperator, PDType, PType
+from .operators import Arimoto, DType, KimBien, LearningOperator, ModelInverse, NormOptimal, PDType, PType
 from .plants import Plant, PlantZeros
 from .simulation import History, run_trials
 from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
@@ -58,10 +63,10 @@ from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
 __version__ = "0.1.0"
 
 __all__ = [
-    "Arimoto", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning",
-    "KimBien", "LearningDivergenceWarning", "LearningFilter", "LearningOperator", "LiftedSystem",
-    "NonFiniteError", "NotDesignedError", "PDType", "PType", "Plant", "PlantZeros", "SolverFailure",
-    "TimeDomainError", "UnstableSystemError", "WorkbenchError", "WorkbenchWarning", "exceptions",
-    "kim_bien_conditions", "learning_criterion", "lift", "lifted_criteria", "operators",
-    "run_trials", "signals", "stability", "unvec", "vec",
+    "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning",
+    "InputBounds", "KKTCertificate", "KimBien", "LearningDivergenceWarning", "LearningFilter",
+    "LearningOperator", "LiftedSystem", "ModelInverse", "NonFiniteError", "NormOptimal", "NotDesignedError",
+    "PDType", "PType", "Plant", "PlantZeros", "SolverFailure", "TimeDomainError", "UnstableSystemError",
+    "WorkbenchError", "WorkbenchWarning", "convex", "exceptions", "kim_bien_conditions", "learning_criterion",
+    "lift", "lifted_criteria", "operators", "run_trials", "signals", "stability", "unvec", "vec",
 ]

@@ -1,5 +1,7 @@
-"""Learning operators: one interface (``design``, ``update``, ``lifted_matrices``), and the
-position + velocity designs of Suzuki et al. (``bezout``), which return learning filters."""
+"""Learning operators: one interface (``design``, ``update``, ``lifted_matrices``); Arimoto and
+Kim-Bien laws; norm-optimal and inverse-based operators posed as convex programmes
+(``norm_optimal``, ``inverse``, ``optimal_filter``); and the position + velocity designs of
+Suzuki et al. (``bezout``), which return learning filters."""
 
 from .arimoto import Arimoto, DType, PDType, PType
 from .base import LearningOperator
@@ -10,8 +12,10 @@ from .bezout import (
     pseudo_inverse_operator,
 )
 from .higher_order import KimBien
+from .inverse import ModelInverse
+from .norm_optimal import NormOptimal
 
 __all__ = [
-    "Arimoto", "DType", "KimBien", "LearningOperator", "PDType", "PType", "PositionVelocityDesign",
+    "Arimoto", "DType", "KimBien", "LearningOperator", "ModelInverse", "NormOptimal", "PDType", "PType", "PositionVelocityDesign",
     "bezout_operator", "optimal_bezout_operator", "pseudo_inverse_operator",
 ]

@@ -1,0 +1,624 @@
+r"""Convex programmes over the lifted trial, and the certificates of their solutions.
+
+Every learning update of :mod:`workbench.operators.norm_optimal` and
+:mod:`workbench.operators.inverse` is one quadratic programme in a decision vector :math:`z`,
+
+.. math::
+
+    \min_z \ \tfrac12 z^T P z + q(\theta)^T z + c(\theta)
+    \quad \text{s.t.} \quad A_{eq} z = 0, \qquad
+    l_f - o_f(\theta) \le A_f z \le h_f - o_f(\theta) \quad (f = 1..F),
+
+whose data :math:`q`, :math:`o_f` depend affinely on the last trial :math:`\theta = (u_k, e_k)`
+and whose matrices :math:`P, A_{eq}, A_f` do not. So the programme is built once, with
+:math:`q` and the bounds as cvxpy ``Parameter`` objects (disciplined parametrised programming),
+and each trial only sets their values and re-solves (Agrawal et al., 2019).
+
+Two formulations of the same optimum (:func:`lifted_programme`):
+
+* **dense lifted**: :math:`z = \Delta u` and the predicted output increment :math:`G z`, with
+  the dense ``N ny x N nu`` lifted plant :math:`G` (Amann, Owens and Rogers' supervector form);
+* **sparse state space**: :math:`z = (\Delta u, \Delta x(1..T))` with the dynamics
+  :math:`\Delta x(t+1) = A \Delta x(t) + B \Delta u(t)` as sparse equality constraints, so the
+  KKT system is banded in time and no ``N x N`` matrix is formed.
+
+Without inequality constraints the optimum solves one linear KKT system; :class:`BandedKKT`
+factors it once (LAPACK ``gbtrf`` on the time-ordered banded matrix) and solves it per trial in
+:math:`O(N n^2)`. :func:`kkt_certificate` checks any solution from its primal and dual values
+with our own arithmetic: the solver's word is not taken for optimality.
+
+cvxpy's dual convention (checked in ``tests/optimality``): the Lagrangian is
+:math:`f + \nu^T A_{eq} z + \lambda_h^T (A z - h) + \lambda_l^T (l - A z)` with
+:math:`\lambda \ge 0`; for an infeasible problem clarabel returns a Farkas certificate in the
+dual values, which :meth:`ConvexProgramme.solve` uses to name the conflicting constraints.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import scipy.linalg.lapack as lapack
+import scipy.sparse as sp
+
+from ._validation import as_real_array
+from .exceptions import DimensionError, InaccurateSolutionWarning, NonFiniteError, SolverFailure, WorkbenchError
+
+Matrix = np.ndarray | sp.spmatrix | sp.sparray
+
+
+# ---------------------------------------------------------------------------- weights and bounds
+def block_weights(owner: str, name: str, W, N: int, width: int, definite: bool) -> np.ndarray:
+    r"""A weight of the lifted trial as ``N`` symmetric blocks, an ``(N, width, width)`` array.
+
+    Accepted: a scalar (:math:`w I`), a ``(width,)`` diagonal per channel, a ``(width, width)``
+    matrix for every sample, an ``(N, width)`` per-sample diagonal (an ``(N,)`` vector when
+    ``width == 1``), or ``(N, width, width)`` blocks. ``definite`` requires positive definite
+    blocks (positive semidefinite otherwise); the message names the first offending sample.
+    """
+    w = as_real_array(owner, name, W)
+    if w.ndim == 0:
+        blocks = np.broadcast_to(float(w) * np.eye(width), (N, width, width))
+    elif w.ndim == 1 and w.shape == (width,):
+        blocks = np.broadcast_to(np.diag(w), (N, width, width))
+    elif w.ndim == 1 and width == 1 and w.shape == (N,):
+        blocks = w.reshape(N, 1, 1)
+    elif w.ndim == 2 and w.shape == (width, width):
+        blocks = np.broadcast_to(w, (N, width, width))
+    elif w.ndim == 2 and w.shape == (N, width):
+        blocks = np.einsum("ij,jk->ijk", w, np.eye(width))
+    elif w.ndim == 3 and w.shape == (N, width, width):
+        blocks = w
+    else:
+        raise DimensionError(
+            f"{owner}: {name} must be a scalar, ({width},), ({width}, {width}), ({N}, {width}) or"
+            f" ({N}, {width}, {width}) for {N} samples of {width} channel(s); got shape {w.shape}"
+        )
+    if not np.allclose(blocks, blocks.transpose(0, 2, 1), rtol=1e-12, atol=0.0):
+        raise DimensionError(f"{owner}: {name} must be symmetric")
+    unique = blocks[:1] if blocks.strides[0] == 0 else blocks
+    eig = np.linalg.eigvalsh(unique)
+    scale = max(float(np.abs(eig).max()), np.finfo(float).tiny)
+    bad = eig.min(axis=1) <= 0.0 if definite else eig.min(axis=1) < -1e-12 * scale
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        kind = "positive definite" if definite else "positive semidefinite"
+        raise DimensionError(
+            f"{owner}: {name} must be {kind}; the block of sample {i} has eigenvalue {eig[i].min():.3g}"
+        )
+    return np.ascontiguousarray(blocks, dtype=float)
+
+
+def block_sqrt(blocks: np.ndarray) -> np.ndarray:
+    """Symmetric square roots of ``(N, w, w)`` positive semidefinite blocks (by ``eigh``)."""
+    unique = blocks[:1] if blocks.strides[0] == 0 else blocks
+    lam, V = np.linalg.eigh(unique)
+    root = np.einsum("nij,nj,nkj->nik", V, np.sqrt(np.clip(lam, 0.0, None)), V)
+    return np.broadcast_to(root, blocks.shape) if unique.shape[0] == 1 else root
+
+
+def block_diagonal(blocks: np.ndarray) -> sp.csr_matrix:
+    """The sparse block-diagonal matrix of ``(N, p, q)`` blocks (sample-major lifted ordering)."""
+    N, p, q = blocks.shape
+    bsr = sp.bsr_matrix((blocks, np.arange(N), np.arange(N + 1)), shape=(N * p, N * q))
+    return bsr.tocsr()
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Elementwise bounds ``lower <= v <= upper`` on a trial signal.
+
+    ``lower`` and ``upper`` are scalars, per-channel ``(width,)`` or per-sample ``(N, width)``
+    arrays; ``-inf`` / ``inf`` (or None) leave that side free. Used for input bounds
+    (``InputBounds``), slew-rate bounds on ``u(i+1) - u(i)`` and output bounds.
+    """
+
+    lower: object = None
+    upper: object = None
+
+    def arrays(self, owner: str, name: str, n: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` as ``(n * width,)`` lifted vectors; checks ``lower <= upper``."""
+        out = []
+        for side, v, free in (("lower", self.lower, -np.inf), ("upper", self.upper, np.inf)):
+            if v is None:
+                out.append(np.full(n * width, free))
+                continue
+            a = np.asarray(v, dtype=float)
+            if np.isnan(a).any():
+                raise NonFiniteError(f"{owner}: {name}.{side} holds NaN")
+            if a.ndim == 0 or a.shape == (width,):
+                a = np.broadcast_to(a, (n, width))
+            elif a.shape == (n,) and width == 1:
+                a = a.reshape(n, 1)
+            elif a.shape != (n, width):
+                raise DimensionError(
+                    f"{owner}: {name}.{side} must be a scalar, ({width},) or ({n}, {width}); got shape {a.shape}"
+                )
+            out.append(np.ascontiguousarray(a, dtype=float).reshape(-1))
+        lo, hi = out
+        if np.any(lo > hi):
+            i = int(np.argmax(lo > hi))
+            raise WorkbenchError(
+                f"{owner}: {name} are infeasible: lower {lo[i]:.6g} > upper {hi[i]:.6g} at sample {i // width},"
+                f" channel {i % width}"
+            )
+        return lo, hi
+
+
+#: The bounds of the input ``u_{k+1}`` (DESIGN.md's name).
+InputBounds = Bounds
+
+
+# ---------------------------------------------------------------------------- the programme data
+@dataclass(frozen=True)
+class ConstraintFamily:
+    r"""Rows :math:`l \le A z + o(\theta) \le h` of one kind (e.g. "input bounds").
+
+    Only rows with a finite side enter the programme; ``offset(u_k, e_k)`` gives :math:`o`.
+    """
+
+    name: str
+    A: Matrix
+    lower: np.ndarray
+    upper: np.ndarray
+    offset: Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True, eq=False)
+class QuadraticProgramme:
+    r"""The data of one trial's programme in least-squares form; lifted vectors ``u``, ``e``.
+
+    .. math:: \min_z \|M z - m(u_k, e_k)\|^2 = \tfrac12 z^T P z + q^T z + c,
+              \quad P = 2 M^T M,\ q = -2 M^T m,\ c = m^T m,
+
+    subject to :math:`A_{eq} z = 0` and the constraint families. ``target(u, e)`` is :math:`m`;
+    ``input_of(z)`` extracts :math:`\Delta u`; ``output_map`` maps ``z`` to :math:`\Delta y`.
+    """
+
+    formulation: str
+    M: Matrix
+    target: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    n_input: int
+    output_map: Matrix
+    A_eq: sp.csr_matrix | None
+    families: tuple[ConstraintFamily, ...]
+    #: time index of every decision variable and equality row, for the banded ordering
+    z_time: np.ndarray = field(repr=False)
+    eq_time: np.ndarray | None = field(default=None, repr=False)
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n(self) -> int:
+        """Number of decision variables."""
+        return self.M.shape[1]
+
+    @property
+    def P(self) -> Matrix:
+        """The Hessian :math:`2 M^T M` (computed once)."""
+        if "P" not in self._cache:
+            M = self.M
+            self._cache["P"] = sp.csc_matrix(2.0 * (M.T @ M)) if sp.issparse(M) else 2.0 * (M.T @ M)
+        return self._cache["P"]
+
+    def linear(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """The linear term :math:`q = -2 M^T m`."""
+        return -2.0 * (self.M.T @ self.target(u, e))
+
+    def constant(self, u: np.ndarray, e: np.ndarray) -> float:
+        """The constant :math:`c = m^T m`."""
+        m = self.target(u, e)
+        return float(m @ m)
+
+    def input_of(self, z: np.ndarray) -> np.ndarray:
+        """The input increment :math:`\\Delta u` (a lifted vector) inside ``z``."""
+        return z[: self.n_input]
+
+    def objective(self, z: np.ndarray, u: np.ndarray, e: np.ndarray) -> float:
+        """Value of the objective at ``z``, constant included."""
+        r = self.M @ z - self.target(u, e)
+        return float(r @ r)
+
+
+def lifted_programme(
+    lifted,
+    Q: np.ndarray,
+    R: np.ndarray,
+    S: np.ndarray | None,
+    formulation: str,
+    families: Callable[[Matrix, Matrix], list[ConstraintFamily]],
+) -> QuadraticProgramme:
+    r"""The norm-optimal programme of one trial (Amann, Owens and Rogers, 1996):
+
+    .. math::
+
+        \min_{\Delta u}\ \|e_k - \Delta y\|_Q^2 + \|\Delta u\|_R^2 + \|u_k + \Delta u\|_S^2,
+        \qquad \Delta y = G \Delta u,
+
+    with ``Q``, ``R``, ``S`` as ``(N, w, w)`` blocks, in least-squares form with
+    :math:`M = (Q^{1/2} Y;\ R^{1/2} E_u;\ S^{1/2} E_u)` and
+    :math:`m = (Q^{1/2} e_k;\ 0;\ -S^{1/2} u_k)`. ``formulation`` is ``"dense"`` (``z = du``,
+    :math:`Y = G`) or ``"sparse"`` (``z = (du, dx)``, the dynamics as equalities, ``Y`` the
+    sparse output map). ``families(Y, E_u)`` returns the constraint families.
+    """
+    plant = lifted.plant
+    N, r, nu, ny, nx = lifted.N, lifted.r, plant.nu, plant.ny, plant.nx
+    if formulation == "dense":
+        Y: Matrix = lifted.G
+        Eu: Matrix = sp.identity(N * nu, format="csr")
+        A_eq = None
+        z_time = np.repeat(np.arange(N), nu)
+        eq_time = None
+    elif formulation == "sparse":
+        # states dx(1..T); dx(0) = 0 and du(t) = 0 for t >= N; output sample i is time i + r
+        T = max(N + r - 1, 0)
+        n = N * nu + T * nx
+
+        def xcol(t) -> np.ndarray:
+            return N * nu + (np.asarray(t) - 1) * nx
+
+        def coo(blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]], shape) -> sp.csr_matrix:
+            """Sparse matrix from (row block starts, column block starts, block) triples."""
+            rows, cols, vals = [], [], []
+            for r0, c0, block in blocks:
+                p, q = block.shape
+                ii, jj = np.meshgrid(np.arange(p), np.arange(q), indexing="ij")
+                rows.append((r0[:, None, None] + ii).ravel())
+                cols.append((c0[:, None, None] + jj).ravel())
+                vals.append(np.broadcast_to(block, (r0.size, p, q)).ravel())
+            mat = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape)
+            mat.sum_duplicates()
+            return mat
+
+        # dynamics row block t (t = 0..T-1): dx(t+1) - A dx(t) - B du(t) = 0
+        t = np.arange(T)
+        tA, tB = t[t >= 1], t[t < N]
+        A_eq = coo([(t * nx, xcol(t + 1), np.eye(nx)), (tA * nx, xcol(tA), -plant.A), (tB * nx, tB * nu, -plant.B)],
+                   (T * nx, n))
+        # output increment dy(i) = C dx(i + r) + D du(i + r)
+        i = np.arange(N)
+        ix = i[i + r >= 1]
+        out_blocks = [(ix * ny, xcol(ix + r), plant.C)]
+        if np.any(plant.D):
+            out_blocks.append((i * ny, i * nu, plant.D))
+        Y = coo(out_blocks, (N * ny, n))
+        Eu = sp.eye(N * nu, n, format="csr")
+        z_time = np.concatenate([np.repeat(np.arange(N), nu), np.repeat(np.arange(1, T + 1), nx)])
+        eq_time = np.repeat(np.arange(T), nx)
+    else:
+        raise ValueError(f"lifted_programme: formulation must be 'dense' or 'sparse'; got {formulation!r}")
+
+    Qh = block_diagonal(block_sqrt(Q))
+    Rh = block_diagonal(block_sqrt(R))
+    Sh = None if S is None else block_diagonal(block_sqrt(S))
+    parts = [Qh @ Y, Rh @ Eu] + ([] if Sh is None else [Sh @ Eu])
+    M: Matrix = np.vstack([np.asarray(p.todense()) if sp.issparse(p) else p for p in parts]) \
+        if formulation == "dense" else sp.vstack(parts, format="csr")
+    zeros_r = np.zeros(N * nu)
+
+    def target(u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        m = [Qh @ e, zeros_r]
+        if Sh is not None:
+            m.append(-(Sh @ u))
+        return np.concatenate(m)
+
+    return QuadraticProgramme(
+        formulation=formulation, M=M, target=target, n_input=N * nu, output_map=Y, A_eq=A_eq,
+        families=tuple(families(Y, Eu)), z_time=z_time, eq_time=eq_time,
+    )
+
+
+# ---------------------------------------------------------------------------- certificates
+@dataclass(frozen=True)
+class KKTCertificate:
+    r"""Optimality residuals of a solution, each scaled by the size of the data it involves.
+
+    stationarity
+        :math:`\|P z + q + A_{eq}^T \nu + \sum_f A_f^T (\lambda_{h,f} - \lambda_{l,f})\|_\infty`
+    primal_feasibility
+        the largest violation of an equality or a bound
+    dual_feasibility
+        the most negative multiplier of an inequality (:math:`\lambda \ge 0`)
+    complementarity
+        :math:`\max_i |\lambda_i\, s_i|` over inequality rows with slack :math:`s_i`
+    duality_gap
+        :math:`|f(z) - g(\nu, \lambda)| / \max(1, |f|, |g|)`, with the QP dual
+        :math:`g = -\tfrac12 z^T P z - \sum_f (h_f^T \lambda_{h,f} - l_f^T \lambda_{l,f})`
+    """
+
+    stationarity: float
+    primal_feasibility: float
+    dual_feasibility: float
+    complementarity: float
+    duality_gap: float
+    objective: float
+    dual_objective: float
+    active: dict[str, int]
+
+    @property
+    def max_residual(self) -> float:
+        """The largest of the five scaled residuals."""
+        return max(self.stationarity, self.primal_feasibility, self.dual_feasibility, self.complementarity,
+                   self.duality_gap)
+
+    def as_dict(self) -> dict[str, object]:
+        """For ``numbers.json``."""
+        return {
+            "stationarity": self.stationarity, "primal_feasibility": self.primal_feasibility,
+            "dual_feasibility": self.dual_feasibility, "complementarity": self.complementarity,
+            "duality_gap": self.duality_gap, "objective": self.objective, "dual_objective": self.dual_objective,
+            "active": dict(self.active),
+        }
+
+
+def _inf(v) -> float:
+    v = np.asarray(v)
+    return float(np.abs(v).max()) if v.size else 0.0
+
+
+def kkt_certificate(
+    qp: QuadraticProgramme,
+    u: np.ndarray,
+    e: np.ndarray,
+    z: np.ndarray,
+    nu: np.ndarray | None,
+    multipliers: dict[str, tuple[np.ndarray, np.ndarray]],
+    active_tol: float = 1e-7,
+) -> KKTCertificate:
+    """The :class:`KKTCertificate` of ``z`` with equality multipliers ``nu`` and, per family,
+    ``(lambda_lower, lambda_upper)`` over its rows (zeros for a free side)."""
+    q = qp.linear(u, e)
+    Pz = qp.P @ z
+    grad_terms = [Pz, q]
+    scale_primal = [1.0]
+    primal = 0.0
+    if qp.A_eq is not None and qp.A_eq.shape[0]:
+        nu = np.zeros(qp.A_eq.shape[0]) if nu is None else nu
+        grad_terms.append(qp.A_eq.T @ nu)
+        primal = _inf(qp.A_eq @ z) / max(1.0, _inf(z))
+    dual_feas = comp = 0.0
+    dual_bound_term = 0.0
+    active: dict[str, int] = {}
+    for fam in qp.families:
+        lam_l, lam_h = multipliers[fam.name]
+        o = fam.offset(u, e)
+        Az = fam.A @ z
+        grad_terms.append(fam.A.T @ (lam_h - lam_l))
+        lo, hi = fam.lower - o, fam.upper - o
+        viol = np.maximum(0.0, np.maximum(Az - hi, lo - Az))
+        scale = max(1.0, _inf(Az), _inf(np.where(np.isfinite(lo), lo, 0)), _inf(np.where(np.isfinite(hi), hi, 0)))
+        scale_primal.append(scale)
+        primal = max(primal, _inf(viol) / scale)
+        lam_scale = max(1.0, _inf(lam_l), _inf(lam_h))
+        dual_feas = max(dual_feas, max(0.0, -float(np.min(lam_l, initial=0.0)), -float(np.min(lam_h, initial=0.0)))
+                        / lam_scale)
+        s_h = np.where(np.isfinite(hi), hi - Az, 0.0)
+        s_l = np.where(np.isfinite(lo), Az - lo, 0.0)
+        comp = max(comp, _inf(lam_h * s_h), _inf(lam_l * s_l))
+        dual_bound_term += float(np.where(np.isfinite(hi), hi, 0.0) @ lam_h - np.where(np.isfinite(lo), lo, 0.0) @ lam_l)
+        active[fam.name] = int(np.sum(np.isfinite(hi) & (np.abs(hi - Az) <= active_tol * scale))
+                               + np.sum(np.isfinite(lo) & (np.abs(Az - lo) <= active_tol * scale)))
+    grad = np.sum(grad_terms, axis=0)
+    stationarity = _inf(grad) / max(1.0, *(_inf(g) for g in grad_terms))
+    c = qp.constant(u, e)
+    f = float(0.5 * z @ Pz + q @ z + c)
+    g = float(-0.5 * z @ Pz - dual_bound_term + c)
+    gap = abs(f - g) / max(1.0, abs(f), abs(g))
+    comp = comp / max(1.0, abs(f))
+    return KKTCertificate(
+        stationarity=stationarity, primal_feasibility=primal, dual_feasibility=dual_feas,
+        complementarity=comp, duality_gap=gap, objective=f, dual_objective=g, active=active,
+    )
+
+
+# ---------------------------------------------------------------------------- solving
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """One solve: the decision vector, the multipliers, the status and the times (s).
+
+    The :class:`KKTCertificate` is computed on first access to ``certificate`` (it costs about a
+    third of a banded solve, so the fast path does not pay for it unless asked).
+    """
+
+    qp: QuadraticProgramme = field(repr=False)
+    u: np.ndarray = field(repr=False)
+    e: np.ndarray = field(repr=False)
+    z: np.ndarray
+    nu: np.ndarray | None
+    multipliers: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False)
+    status: str
+    wall_time: float
+    solver_time: float | None
+
+    @cached_property
+    def certificate(self) -> KKTCertificate:
+        """Our own KKT check of this solution (see :func:`kkt_certificate`)."""
+        return kkt_certificate(self.qp, self.u, self.e, self.z, self.nu, self.multipliers)
+
+    @property
+    def objective(self) -> float:
+        """The objective at the solution, constant included."""
+        return self.qp.objective(self.z, self.u, self.e)
+
+
+class ConvexProgramme:
+    """A :class:`QuadraticProgramme` posed once in cvxpy (DPP) and re-solved per trial.
+
+    Parameters
+    ----------
+    qp : QuadraticProgramme
+    solver : str
+        A cvxpy solver name (default ``"CLARABEL"``).
+    solver_options : dict, optional
+        Passed to ``Problem.solve``.
+    """
+
+    def __init__(self, qp: QuadraticProgramme, solver: str = "CLARABEL", solver_options: dict | None = None) -> None:
+        import cvxpy as cp
+
+        if solver not in cp.installed_solvers():
+            raise SolverFailure(f"ConvexProgramme: solver {solver!r} is not installed; have {cp.installed_solvers()}")
+        self.qp = qp
+        self.solver = solver
+        self.solver_options = dict(solver_options or {})
+        t0 = time.perf_counter()
+        z = cp.Variable(qp.n, name="z")
+        # ||M z - m||^2 with the residual as a variable: a parameter inside the quadratic objective
+        # makes cvxpy's coefficient extractor form a dense (n x n_params) matrix
+        w = cp.Variable(qp.M.shape[0], name="residual")
+        self._m = cp.Parameter(qp.M.shape[0], name="m")
+        objective = cp.sum_squares(w)
+        cons = [qp.M @ z - w == self._m]
+        self._eq = None
+        if qp.A_eq is not None and qp.A_eq.shape[0]:
+            self._eq = qp.A_eq @ z == 0
+            cons.append(self._eq)
+        self._rows: list[tuple[ConstraintFamily, np.ndarray, np.ndarray, object, object, object, object]] = []
+        for fam in qp.families:
+            lo_rows = np.flatnonzero(np.isfinite(fam.lower))
+            hi_rows = np.flatnonzero(np.isfinite(fam.upper))
+            lo_p = hi_p = c_lo = c_hi = None
+            if lo_rows.size:
+                lo_p = cp.Parameter(lo_rows.size, name=f"{fam.name} lower")
+                c_lo = fam.A[lo_rows] @ z >= lo_p
+                cons.append(c_lo)
+            if hi_rows.size:
+                hi_p = cp.Parameter(hi_rows.size, name=f"{fam.name} upper")
+                c_hi = fam.A[hi_rows] @ z <= hi_p
+                cons.append(c_hi)
+            self._rows.append((fam, lo_rows, hi_rows, lo_p, hi_p, c_lo, c_hi))
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
+        self._z = z
+        self.build_time = time.perf_counter() - t0
+        self.compile_time: float | None = None
+
+    def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
+        """Set the parameters from ``(u_k, e_k)``, solve, check the status and certify.
+
+        Raises ``SolverFailure`` unless the status is optimal (naming the constraint families of
+        the infeasibility certificate); warns ``InaccurateSolutionWarning`` on ``optimal_inaccurate``.
+        """
+        t0 = time.perf_counter()
+        qp = self.qp
+        self._m.value = qp.target(u, e)
+        for fam, lo_rows, hi_rows, lo_p, hi_p, _, _ in self._rows:
+            o = fam.offset(u, e)
+            if lo_p is not None:
+                lo_p.value = fam.lower[lo_rows] - o[lo_rows]
+            if hi_p is not None:
+                hi_p.value = fam.upper[hi_rows] - o[hi_rows]
+        first = self.compile_time is None
+        try:
+            self.problem.solve(solver=self.solver, **self.solver_options)
+        except Exception as exc:  # cvxpy raises SolverError for a crashed solver
+            raise SolverFailure(f"{self.solver} failed on the {qp.formulation} programme: {exc}") from exc
+        status = self.problem.status
+        if status in ("infeasible", "infeasible_inaccurate"):
+            raise SolverFailure(self._infeasibility_message(status))
+        if status not in ("optimal", "optimal_inaccurate"):
+            raise SolverFailure(f"{self.solver} returned status {status!r} on the {qp.formulation} programme")
+        if status == "optimal_inaccurate":
+            warnings.warn(
+                f"{self.solver} returned 'optimal_inaccurate' on the {qp.formulation} programme",
+                InaccurateSolutionWarning, stacklevel=3,
+            )
+        z = np.asarray(self._z.value, dtype=float)
+        nu = None if self._eq is None else np.asarray(self._eq.dual_value, dtype=float)
+        wall = time.perf_counter() - t0
+        if first:
+            self.compile_time = wall
+        stats = self.problem.solver_stats
+        return Solution(qp, u, e, z, nu, self._multipliers(), status, wall,
+                        None if stats is None else stats.solve_time)
+
+    def _multipliers(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        out = {}
+        for fam, lo_rows, hi_rows, _, _, c_lo, c_hi in self._rows:
+            m = fam.lower.size
+            lam_l, lam_h = np.zeros(m), np.zeros(m)
+            if c_lo is not None:
+                lam_l[lo_rows] = np.asarray(c_lo.dual_value, dtype=float)
+            if c_hi is not None:
+                lam_h[hi_rows] = np.asarray(c_hi.dual_value, dtype=float)
+            out[fam.name] = (lam_l, lam_h)
+        return out
+
+    def _infeasibility_message(self, status: str) -> str:
+        """Name the families that carry the Farkas certificate (the constraints in conflict)."""
+        weights = {}
+        for fam, _, _, _, _, c_lo, c_hi in self._rows:
+            w = 0.0
+            for c in (c_lo, c_hi):
+                if c is not None and c.dual_value is not None:
+                    w += float(np.abs(c.dual_value).sum())
+            weights[fam.name] = w
+        total = sum(weights.values())
+        names = [n for n, w in weights.items() if total > 0 and w > 1e-6 * total]
+        which = " and ".join(names) if names else "the constraints"
+        return (
+            f"{self.solver}: the {self.qp.formulation} programme is {status}: {which} cannot hold together"
+            f" for this trial (loosen them, or start from an input that satisfies them)"
+        )
+
+
+class BandedKKT:
+    r"""The unconstrained programme's KKT system, factored once in banded form.
+
+    .. math:: \begin{pmatrix} P & A_{eq}^T \\ A_{eq} & 0 \end{pmatrix}
+              \begin{pmatrix} z \\ \nu \end{pmatrix} = \begin{pmatrix} -q \\ 0 \end{pmatrix}
+
+    With the variables and multipliers ordered by time the matrix is banded, with a bandwidth of
+    a few state dimensions, so LAPACK's ``gbtrf`` factors it in :math:`O(N n^3)` and ``gbtrs``
+    solves each trial in :math:`O(N n^2)` (the banded equivalent of the Riccati sweep of Amann,
+    Owens and Rogers). The matrix is indefinite; partial pivoting keeps the solve stable.
+    """
+
+    def __init__(self, qp: QuadraticProgramme) -> None:
+        if qp.families:
+            raise WorkbenchError("BandedKKT: only for a programme without inequality constraints")
+        t0 = time.perf_counter()
+        self.qp = qp
+        n = qp.n
+        m = 0 if qp.A_eq is None else qp.A_eq.shape[0]
+        K = sp.bmat([[sp.csr_matrix(qp.P), None if m == 0 else qp.A_eq.T],
+                     [None if m == 0 else qp.A_eq, None]], format="coo") if m else sp.coo_matrix(qp.P)
+        # order by time; within one time: inputs, multipliers, states (key 3t, 3t+1, 3t+2)
+        key = np.concatenate([
+            np.where(np.arange(n) < qp.n_input, 3 * qp.z_time, 3 * (qp.z_time - 1) + 2),
+            3 * qp.eq_time + 1 if m else np.zeros(0, dtype=int),
+        ])
+        order = np.argsort(key, kind="stable")
+        pos = np.empty_like(order)
+        pos[order] = np.arange(order.size)
+        rows, cols = pos[K.row], pos[K.col]
+        keep = K.data != 0
+        rows, cols, data = rows[keep], cols[keep], K.data[keep]
+        self.kl = int(max(0, (rows - cols).max()))
+        self.ku = int(max(0, (cols - rows).max()))
+        size = order.size
+        ab = np.zeros((2 * self.kl + self.ku + 1, size), order="F")
+        ab[self.kl + self.ku + rows - cols, cols] = data  # no duplicates: bmat of summed blocks
+        lu, piv, info = lapack.dgbtrf(ab, self.kl, self.ku)
+        if info != 0:
+            raise SolverFailure(f"BandedKKT: the KKT matrix is singular (LAPACK dgbtrf info {info});"
+                                " is R positive definite?")
+        self._lu, self._piv, self._order, self._pos = lu, piv, order, pos
+        self.size = size
+        self.factor_time = time.perf_counter() - t0
+
+    def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
+        """The unconstrained optimum for ``(u_k, e_k)`` and its certificate."""
+        t0 = time.perf_counter()
+        qp = self.qp
+        rhs = np.zeros(self.size)
+        rhs[self._pos[: qp.n]] = -qp.linear(u, e)
+        x, info = lapack.dgbtrs(self._lu, self.kl, self.ku, rhs, self._piv)
+        if info != 0:
+            raise SolverFailure(f"BandedKKT: LAPACK dgbtrs info {info}")
+        z = x[self._pos[: qp.n]]
+        nu = x[self._pos[qp.n:]] if qp.A_eq is not None and qp.A_eq.shape[0] else None
+        wall = time.perf_counter() - t0
+        return Solution(qp, u, e, z, nu, {}, "optimal", wall, wall)

@@ -1,0 +1,204 @@
+r"""Inverse-based learning: the lifted model inverse and its regularised, constrained forms.
+
+With the lifted model :math:`\hat G` of the trial (square and invertible for one input and one
+output, :mod:`workbench.lifted`), the inverse law
+
+.. math:: u_{k+1} = Q_f\big(u_k + \gamma\, \hat G^{-1} e_k\big)
+
+gives :math:`e_{k+1} = (1 - \gamma) e_k` on the model: dead-beat for :math:`\gamma = 1`. On the
+plant :math:`G = \hat G (I + \Delta)`, it converges monotonically iff
+:math:`\|I - \gamma (I + \Delta)\| < 1` (Harte, Hätönen and Owens, 2005), and the optional
+Q-filter :math:`Q_f` (a zero-phase low-pass learning filter) trades the final error for
+robustness. For a nonminimum-phase model the lifted inverse grows like :math:`|z_0|^N`
+(Wang and Chen's motivation for stable inversion), which :meth:`ModelInverse.design` detects
+from the condition number of :math:`\hat G` and reports.
+
+The regularised inverse is the convex least-squares programme
+
+.. math:: \Delta u = \arg\min \|e_k - \hat G \Delta u\|^2 + \rho \|\Delta u\|^2 \quad (+\ \text{constraints}),
+
+i.e. :class:`~workbench.operators.norm_optimal.NormOptimal` with ``Q = 1`` and ``R = rho``,
+which is what :class:`ModelInverse` delegates to when ``rho > 0`` or constraints are given.
+The frequency-domain inverse, an FIR filter that minimises Suzuki et al.'s criterion, is
+:class:`~workbench.operators.optimal_filter.OptimalFilter`.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.linalg.lapack as lapack
+
+from .._validation import as_real_array, as_trial_signal
+from ..exceptions import DimensionError, InaccurateSolutionWarning, TimeDomainError, WorkbenchError
+from ..filters import LearningFilter
+from ..lifted import LiftedSystem, lift, unvec, vec
+from ..plants import Plant
+from .base import LearningOperator
+from .norm_optimal import NormOptimal
+
+#: Above this condition number of the lifted model, the inverse loses more than half of the
+#: double-precision digits and :class:`ModelInverse` warns.
+CONDITION_LIMIT = 1e8
+
+
+def condition_number(G: np.ndarray, lower_triangular: bool = False) -> float:
+    r"""An estimate of :math:`\kappa_1(G) = \|G\|_1 \|G^{-1}\|_1` (LAPACK ``trcon`` / ``gecon``).
+
+    :math:`O(N^2)` for a lower-triangular ``G``; :math:`O(N^3)` by LU otherwise. ``inf`` for a
+    singular matrix.
+    """
+    if lower_triangular:
+        rcond, info = lapack.dtrcon(G, norm="1", uplo="L", diag="N")
+    else:
+        lu, piv, info = lapack.dgetrf(G)
+        if info > 0:
+            return float("inf")
+        rcond, info = lapack.dgecon(lu, np.abs(G).sum(axis=0).max(), norm="1")
+    return float("inf") if rcond == 0.0 else float(1.0 / rcond)
+
+
+class ModelInverse(LearningOperator):
+    r"""The lifted model inverse :math:`u_{k+1} = Q_f(u_k + \gamma \hat G^{-1} e_k)` and its
+    regularised form (see the module docstring).
+
+    Parameters
+    ----------
+    model : Plant, optional
+        The model :math:`\hat G`, a sampled plant with the trial's sampling period, inputs,
+        outputs and relative degree; by default the plant of the lifted trial.
+    rho : float
+        Regularisation :math:`\rho \ge 0`; ``rho = 0`` is the exact inverse (one input and one
+        output, or square MIMO), ``rho > 0`` the least-squares programme.
+    gain : float
+        Learning gain :math:`\gamma` of the unconstrained law (``0 < gain``).
+    q_filter : LearningFilter, optional
+        A one-channel (usually zero-phase, e.g. a symmetric FIR) filter applied to every input
+        channel of :math:`u_k + \Delta u`.
+    bounds, rate_bounds, output_bounds : optional
+        Constraints, as for :class:`NormOptimal` (then ``gain`` must be 1).
+    condition_limit : float
+        Warn (``InaccurateSolutionWarning``) when the condition number of :math:`\hat G` exceeds it.
+
+    Attributes set by ``design``
+    ----------------------------
+    condition_ : float
+        1-norm condition number estimate of the lifted model.
+    model_lifted_ : LiftedSystem
+    inner_ : NormOptimal or None
+        The regularised or constrained programme.
+    """
+
+    def __init__(self, model: Plant | None = None, rho: float = 0.0, gain: float = 1.0,
+                 q_filter: LearningFilter | None = None, bounds=None, rate_bounds=None, output_bounds=None,
+                 solver: str = "CLARABEL", condition_limit: float = CONDITION_LIMIT) -> None:
+        owner = type(self).__name__
+        if model is not None and not isinstance(model, Plant):
+            raise TypeError(f"{owner}: model must be a Plant; got {type(model).__name__}")
+        self.model = model
+        self.rho = float(as_real_array(owner, "rho", rho, ndim=0))
+        if self.rho < 0:
+            raise ValueError(f"{owner}: rho must be >= 0; got {rho}")
+        self.gain = float(as_real_array(owner, "gain", gain, ndim=0))
+        if self.gain <= 0:
+            raise ValueError(f"{owner}: gain must be > 0; got {gain}")
+        if q_filter is not None and (not isinstance(q_filter, LearningFilter) or q_filter.channels != 1):
+            raise DimensionError(f"{owner}: q_filter must be a one-channel LearningFilter; got {q_filter!r}")
+        self.q_filter = q_filter
+        self.bounds, self.rate_bounds, self.output_bounds = bounds, rate_bounds, output_bounds
+        if self.constrained and self.gain != 1.0:
+            raise ValueError(f"{owner}: with constraints the increment is the programme's optimum; gain must be 1")
+        self.solver = solver
+        self.condition_limit = float(condition_limit)
+
+    @property
+    def constrained(self) -> bool:
+        """True if any constraint is set."""
+        return any(c is not None for c in (self.bounds, self.rate_bounds, self.output_bounds))
+
+    def design(self, lifted: LiftedSystem, reference=None) -> ModelInverse:
+        """Lift the model over the trial, check its conditioning and factor (or pose) the inverse."""
+        owner = f"{type(self).__name__}.design"
+        if not isinstance(lifted, LiftedSystem):
+            raise TypeError(f"{owner}: expected a LiftedSystem (use workbench.lift); got {type(lifted).__name__}")
+        model = lifted.plant if self.model is None else self.model
+        if model.dt != lifted.plant.dt:
+            raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
+        if (model.nu, model.ny) != (lifted.nu, lifted.ny):
+            raise DimensionError(
+                f"{owner}: the model has {model.nu} input(s), {model.ny} output(s); the trial {lifted.nu}, {lifted.ny}"
+            )
+        if model.relative_degree != lifted.r:
+            raise DimensionError(
+                f"{owner}: the model's relative degree {model.relative_degree} differs from the plant's {lifted.r};"
+                " the lifted error would be paired with the wrong input samples"
+            )
+        ml = lifted if model is lifted.plant else lift(model, lifted.N, lifted.x0)
+        exact = self.rho == 0.0 and not self.constrained
+        if exact and lifted.nu != lifted.ny:
+            raise DimensionError(
+                f"{owner}: the exact inverse needs as many inputs as outputs (got {lifted.nu}, {lifted.ny}); use rho > 0"
+            )
+        G = ml.G
+        siso = lifted.nu == lifted.ny == 1
+        self.condition_ = condition_number(G, lower_triangular=siso)
+        if self.condition_ > self.condition_limit:
+            warnings.warn(
+                f"{owner}: the lifted model{" " + model.name if model.name else ""} over N = {lifted.N} samples has condition number"
+                f" {self.condition_:.3g} (> {self.condition_limit:.0e}): its inverse amplifies rounding errors by that"
+                " factor (a zero outside the unit circle makes it grow like |z0|^N); use rho > 0, a shorter trial"
+                " or stable inversion", InaccurateSolutionWarning, stacklevel=2,
+            )
+        self.model_lifted_ = ml
+        self.inner_: NormOptimal | None = None
+        self._lu = None
+        if exact:
+            self._lu = None if siso else sla.lu_factor(G)
+        else:
+            self.inner_ = NormOptimal(Q=1.0, R=self.rho, bounds=self.bounds,
+                                      rate_bounds=self.rate_bounds, output_bounds=self.output_bounds,
+                                      solver=self.solver)
+            self.inner_.design(ml, reference=reference)
+        self.lifted_ = lifted
+        return self
+
+    def _inverse_increment(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """:math:`\\gamma \\hat G^{-1} e` (or the programme's optimum) as an ``(N, nu)`` signal."""
+        if self.inner_ is not None:
+            return self.inner_.update(u, e) - u
+        G = self.model_lifted_.G
+        ev = vec(e)
+        du = sla.solve_triangular(G, ev, lower=True) if self._lu is None else sla.lu_solve(self._lu, ev)
+        return self.gain * unvec(du, self.lifted_.nu)
+
+    def update(self, u, e, history=None) -> np.ndarray:
+        """:math:`Q_f(u_k + \\Delta u)`; see the class docstring."""
+        lifted = self._check_designed("update")
+        name = type(self).__name__ + ".update"
+        u = as_trial_signal(name, "u", u, lifted.N, lifted.nu)
+        e = as_trial_signal(name, "e", e, lifted.N, lifted.ny)
+        nxt = u + self._inverse_increment(u, e)
+        if self.q_filter is not None:
+            nxt = np.hstack([self.q_filter.apply(nxt[:, [j]]) for j in range(lifted.nu)])
+        return nxt
+
+    @property
+    def certificate_(self):
+        """The KKT certificate of the last programme solve (regularised or constrained form only)."""
+        if self.inner_ is None:
+            raise WorkbenchError(f"{type(self).__name__}: the exact inverse is a triangular solve; it has no certificate")
+        return self.inner_.certificate_
+
+    def lifted_matrices(self) -> tuple[np.ndarray, None]:
+        r"""``(L0, None)`` with :math:`L_0 = \gamma \hat G^{-1}` or :math:`(\hat G^T \hat G + \rho I)^{-1} \hat G^T`."""
+        self._check_designed("lifted_matrices")
+        if self.q_filter is not None:
+            raise WorkbenchError(f"{type(self).__name__}: with a Q-filter, u_(k+1) = Q_f u_k + ...: no (L0, L1) form")
+        if self.inner_ is not None:
+            return self.inner_.lifted_matrices()
+        G = self.model_lifted_.G
+        eye = np.eye(G.shape[0])
+        inv = sla.solve_triangular(G, eye, lower=True) if self._lu is None else sla.lu_solve(self._lu, eye)
+        return self.gain * inv, None

@@ -1,0 +1,281 @@
+r"""Norm-optimal iterative learning control (NOILC) as a convex programme over the lifted trial.
+
+Amann, Owens and Rogers (1996): the next input minimises the predicted error of the next trial
+and the change of input,
+
+.. math::
+
+    u_{k+1} = \arg\min_u \ \|e_{k+1}\|_Q^2 + \|u - u_k\|_R^2 + \|u\|_S^2,
+    \qquad e_{k+1} = e_k - G (u - u_k),
+
+subject to input bounds, slew-rate bounds on :math:`u(i+1) - u(i)`, bounds on the predicted
+output :math:`y_{k+1} = y_d - e_{k+1}` and general linear inequalities :math:`F u \le g`. On the
+model, :math:`u = u_k` is feasible whenever :math:`u_k` is, so :math:`\|e_{k+1}\|_Q^2 +
+\|u_{k+1} - u_k\|_R^2 \le \|e_k\|_Q^2` (with ``S = 0``): the error norm never increases, for any
+plant. Unconstrained, the update is the linear law
+
+.. math:: u_{k+1} = u_k + (G^T Q G + R)^{-1} G^T Q\, e_k,
+
+computed by a cached Cholesky factor for short trials and by the banded KKT system
+(:class:`~workbench.convex.BandedKKT`, no dense matrix) for long ones. With constraints the
+programme is posed once in cvxpy and re-solved by clarabel each trial
+(:class:`~workbench.convex.ConvexProgramme`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from .._validation import as_real_array, as_trial_signal
+from ..convex import (
+    BandedKKT,
+    Bounds,
+    ConstraintFamily,
+    ConvexProgramme,
+    KKTCertificate,
+    QuadraticProgramme,
+    Solution,
+    block_diagonal,
+    block_weights,
+    lifted_programme,
+)
+from ..exceptions import DimensionError, NotDesignedError, SolverFailure, WorkbenchError
+from ..lifted import DENSE_LIMIT, LiftedSystem, unvec, vec
+from .base import LearningOperator
+
+#: Constrained programmes up to this many decision variables use the dense lifted formulation by
+#: default; above it the sparse state-space one is faster (benchmarks/noilc.py).
+DENSE_PROGRAMME_LIMIT = 100
+
+FORMULATIONS = ("auto", "dense", "sparse")
+
+
+def _bounds(owner: str, name: str, value) -> Bounds | None:
+    if value is None or isinstance(value, Bounds):
+        return value
+    if isinstance(value, tuple | list) and len(value) == 2:
+        return Bounds(value[0], value[1])
+    raise DimensionError(f"{owner}: {name} must be Bounds(lower, upper) or a (lower, upper) pair; got {value!r}")
+
+
+def difference_matrix(N: int, width: int) -> sp.csr_matrix:
+    """The ``((N-1) width, N width)`` map of a lifted signal to ``v(i+1) - v(i)``."""
+    D = sp.diags([-np.ones(N - 1), np.ones(N - 1)], [0, 1], shape=(N - 1, N), format="csr")
+    return sp.kron(D, sp.identity(width), format="csr")
+
+
+class NormOptimal(LearningOperator):
+    r"""Norm-optimal ILC, :math:`\min \|e_{k+1}\|_Q^2 + \|u_{k+1}-u_k\|_R^2 (+ \|u_{k+1}\|_S^2)`.
+
+    Parameters
+    ----------
+    Q, R, S : float or array
+        Weights of the error, the input change and (optionally) the input: scalars, per-channel
+        diagonals, per-channel matrices, or per-sample ``(N, width)`` / ``(N, width, width)``
+        arrays (:func:`~workbench.convex.block_weights`), positive semidefinite. ``R`` positive
+        definite is the usual choice (a unique optimum and monotone convergence); ``R = 0`` is
+        allowed where :math:`G^T Q G` is definite (the constrained lifted inverse). For a plant
+        with two outputs (position and velocity), ``Q`` is ``(2,)`` or ``(2, 2)``.
+    bounds, rate_bounds, output_bounds : Bounds or (lower, upper), optional
+        On :math:`u_{k+1}(i)`, on :math:`u_{k+1}(i+1) - u_{k+1}(i)`, and on the predicted output
+        :math:`y_d(i + r) - e_{k+1}(i)` (which needs the reference: ``design(lifted, reference)``).
+    inequalities : (F, g), optional
+        General linear inequalities :math:`F\, \mathrm{vec}(u_{k+1}) \le g` (dense or sparse ``F``).
+    solver : str
+        cvxpy solver for the constrained programme (default clarabel).
+    formulation : {"auto", "dense", "sparse"}
+        ``"auto"``: unconstrained, the cached Cholesky factor up to ``DENSE_LIMIT`` samples and the
+        banded KKT solve above; constrained, the dense lifted programme only for tiny trials.
+
+    Attributes set by ``design``
+    ----------------------------
+    formulation_ : str
+        ``"dense"`` or ``"sparse"``.
+    method_ : str
+        ``"cholesky"``, ``"banded"`` (no solver) or ``"cvxpy"``.
+    programme_ : QuadraticProgramme
+    setup_time_ : float
+    Attributes set by ``update``
+    ----------------------------
+    certificate_ : KKTCertificate
+        Residuals of the last solve.
+    status_, objective_, predicted_error_, solve_time_, solver_time_
+    """
+
+    def __init__(self, Q=1.0, R=1e-4, S=None, bounds=None, rate_bounds=None, output_bounds=None,
+                 inequalities=None, solver: str = "CLARABEL", formulation: str = "auto",
+                 solver_options: dict | None = None) -> None:
+        owner = type(self).__name__
+        self.Q = Q
+        self.R = R
+        self.S = S
+        for name, v in (("Q", Q), ("R", R)) + ((("S", S),) if S is not None else ()):
+            as_real_array(owner, name, v)
+        self.bounds = _bounds(owner, "bounds", bounds)
+        self.rate_bounds = _bounds(owner, "rate_bounds", rate_bounds)
+        self.output_bounds = _bounds(owner, "output_bounds", output_bounds)
+        if inequalities is not None and (not isinstance(inequalities, tuple | list) or len(inequalities) != 2):
+            raise DimensionError(f"{owner}: inequalities must be a pair (F, g) for F vec(u) <= g")
+        self.inequalities = inequalities
+        if formulation not in FORMULATIONS:
+            raise ValueError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
+        self.formulation = formulation
+        self.solver = solver
+        self.solver_options = solver_options
+
+    @property
+    def constrained(self) -> bool:
+        """True if any constraint is set (then each update is a solver call)."""
+        return any(c is not None for c in (self.bounds, self.rate_bounds, self.output_bounds, self.inequalities))
+
+    # ------------------------------------------------------------------ design
+    def design(self, lifted: LiftedSystem, reference=None) -> NormOptimal:
+        """Build the programme (and factor it, without constraints) for one trial."""
+        owner = f"{type(self).__name__}.design"
+        if not isinstance(lifted, LiftedSystem):
+            raise TypeError(f"{owner}: expected a LiftedSystem (use workbench.lift); got {type(lifted).__name__}")
+        t0 = time.perf_counter()
+        N, nu, ny = lifted.N, lifted.nu, lifted.ny
+        Q = block_weights(owner, "Q", self.Q, N, ny, definite=False)
+        R = block_weights(owner, "R", self.R, N, nu, definite=False)
+        S = None if self.S is None else block_weights(owner, "S", self.S, N, nu, definite=False)
+        ref = None
+        if self.output_bounds is not None:
+            if reference is None:
+                raise WorkbenchError(
+                    f"{owner}: output_bounds constrain y_d - e_(k+1); pass the reference: design(lifted, reference)"
+                )
+            ref = vec(as_trial_signal(owner, "reference", reference, N, ny))
+        families = self._families(owner, N, nu, ny, ref)
+        if self.formulation != "auto":
+            form = self.formulation
+        elif self.constrained:
+            form = "dense" if N * nu <= DENSE_PROGRAMME_LIMIT else "sparse"
+        else:
+            form = "dense" if N <= DENSE_LIMIT or "G" in lifted._cache else "sparse"
+        qp = lifted_programme(lifted, Q, R, S, form, families)
+        self.programme_ = qp
+        self.formulation_ = form
+        self._solver: ConvexProgramme | BandedKKT | None = None
+        self._cho = None
+        self._L0: np.ndarray | None = None
+        if self.constrained:
+            self.method_ = "cvxpy"
+            self._solver = ConvexProgramme(qp, self.solver, self.solver_options)
+        elif form == "dense":
+            self.method_ = "cholesky"
+            try:
+                self._cho = sla.cho_factor(qp.P, lower=True, check_finite=False)
+            except np.linalg.LinAlgError as exc:
+                raise SolverFailure(f"{owner}: G^T Q G + R is not positive definite ({exc})") from exc
+        else:
+            self.method_ = "banded"
+            self._solver = BandedKKT(qp)
+        self.lifted_ = lifted
+        self.setup_time_ = time.perf_counter() - t0
+        return self
+
+    def _families(self, owner: str, N: int, nu: int, ny: int, ref: np.ndarray | None):
+        """The constraint families as a function of the output map ``Y`` and input map ``E_u``."""
+        specs = []
+        if self.bounds is not None:
+            lo, hi = self.bounds.arrays(owner, "bounds", N, nu)
+            specs.append(("input bounds", None, lo, hi, lambda u, e: u))
+        if self.rate_bounds is not None:
+            if N < 2:
+                raise DimensionError(f"{owner}: rate_bounds need a trial of at least 2 samples")
+            Dm = difference_matrix(N, nu)
+            lo, hi = self.rate_bounds.arrays(owner, "rate_bounds", N - 1, nu)
+            specs.append(("rate bounds", Dm, lo, hi, lambda u, e, Dm=Dm: Dm @ u))
+        if self.inequalities is not None:
+            F, g = self.inequalities
+            F = F if sp.issparse(F) else as_real_array(owner, "inequalities F", F, ndim=2)
+            g = as_real_array(owner, "inequalities g", g, ndim=1)
+            if F.shape[1] != N * nu or F.shape[0] != g.size:
+                raise DimensionError(
+                    f"{owner}: inequalities F must be (m, {N * nu}) with g of length m; got F {F.shape}, g {g.shape}"
+                )
+            specs.append(("linear inequalities", F, np.full(g.size, -np.inf), g, lambda u, e, F=F: F @ u))
+        out_spec = None
+        if self.output_bounds is not None:
+            lo, hi = self.output_bounds.arrays(owner, "output_bounds", N, ny)
+            out_spec = (lo, hi)
+
+        def families(Y, Eu):
+            fams = []
+            for name, M, lo, hi, off in specs:
+                A = Eu if M is None else M @ Eu
+                fams.append(ConstraintFamily(name, A, lo, hi, off))
+            if out_spec is not None:
+                fams.append(ConstraintFamily("output bounds", Y, out_spec[0], out_spec[1], lambda u, e: ref - e))
+            return fams
+
+        return families
+
+    # ------------------------------------------------------------------ update
+    def update(self, u, e, history=None) -> np.ndarray:
+        """Solve the trial's programme; sets ``certificate_``, ``status_``, ``objective_``, times."""
+        lifted = self._check_designed("update")
+        name = type(self).__name__ + ".update"
+        u = as_trial_signal(name, "u", u, lifted.N, lifted.nu)
+        e = as_trial_signal(name, "e", e, lifted.N, lifted.ny)
+        uv, ev = vec(u), vec(e)
+        sol = self._solve(uv, ev)
+        qp = self.programme_
+        du = qp.input_of(sol.z)
+        self.solution_ = sol
+        self.status_ = sol.status
+        self.solve_time_ = sol.wall_time
+        self.solver_time_ = sol.solver_time
+        self.predicted_error_ = unvec(ev - qp.output_map @ sol.z, lifted.ny)
+        return u + unvec(du, lifted.nu)
+
+    @property
+    def certificate_(self) -> KKTCertificate:
+        """KKT residuals and duality gap of the last solve (computed on first access)."""
+        if not hasattr(self, "solution_"):
+            raise NotDesignedError(f"{type(self).__name__}.certificate_: no update has been solved yet")
+        return self.solution_.certificate
+
+    @property
+    def objective_(self) -> float:
+        """Objective of the last solve, :math:`\|e_{k+1}\|_Q^2 + \|\Delta u\|_R^2 (+ \|u_{k+1}\|_S^2)`."""
+        if not hasattr(self, "solution_"):
+            raise NotDesignedError(f"{type(self).__name__}.objective_: no update has been solved yet")
+        return self.solution_.objective
+
+    def _solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
+        qp: QuadraticProgramme = self.programme_
+        if self._cho is not None:
+            t0 = time.perf_counter()
+            z = sla.cho_solve(self._cho, -qp.linear(u, e), check_finite=False)
+            wall = time.perf_counter() - t0
+            return Solution(qp, u, e, z, None, {}, "optimal", wall, wall)
+        assert self._solver is not None
+        return self._solver.solve(u, e)
+
+    def _increment(self, e, e_prev):  # pragma: no cover - update is overridden
+        raise NotImplementedError
+
+    def lifted_matrices(self) -> tuple[np.ndarray, None]:
+        r"""``(L0, None)`` with :math:`L_0 = (G^T Q G + R)^{-1} G^T Q` (unconstrained, ``S = 0`` only)."""
+        lifted = self._check_designed("lifted_matrices")
+        if self.constrained:
+            raise WorkbenchError(f"{type(self).__name__}: a constrained update is not a linear law (no L0)")
+        if self.S is not None:
+            raise WorkbenchError(
+                f"{type(self).__name__}: with S the update is affine in u_k, u_(k+1) = (I - M S) u_k + L0 e_k;"
+                " it has no (L0, L1) form"
+            )
+        if self._L0 is None:
+            G = lifted.G
+            Qb = block_weights("NormOptimal", "Q", self.Q, lifted.N, lifted.ny, definite=False)
+            Rb = block_weights("NormOptimal", "R", self.R, lifted.N, lifted.nu, definite=False)
+            QG = block_diagonal(Qb) @ G
+            H = G.T @ QG + block_diagonal(Rb).toarray()
+            self._L0 = sla.cho_solve(sla.cho_factor(H, lower=True), QG.T)
+        return self._L0, None
