@@ -146,7 +146,8 @@ class ModelInverse(LearningOperator):
         self.condition_ = condition_number(G, lower_triangular=siso)
         if self.condition_ > self.condition_limit:
             warnings.warn(
-                f"{owner}: the lifted model{" " + model.name if model.name else ""} over N = {lifted.N} samples has condition number"
+                f"{owner}: the lifted model{' ' + model.name if model.name else ''} over N = {lifted.N} samples has"
+                f" condition number"
                 f" {self.condition_:.3g} (> {self.condition_limit:.0e}): its inverse amplifies rounding errors by that"
                 " factor (a zero outside the unit circle makes it grow like |z0|^N); use rho > 0, a shorter trial"
                 " or stable inversion", InaccurateSolutionWarning, stacklevel=2,
