@@ -44,6 +44,7 @@ from .exceptions import (
     DimensionError,
     ImproperError,
     InaccurateSolutionWarning,
+    InfeasibleError,
     LearningDivergenceWarning,
     NonFiniteError,
     NotDesignedError,
@@ -63,7 +64,7 @@ from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
 __version__ = "0.1.0"
 
 __all__ = [
-    "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning",
+    "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputBounds", "KKTCertificate", "KimBien", "LearningDivergenceWarning", "LearningFilter",
     "LearningOperator", "LiftedSystem", "ModelInverse", "NonFiniteError", "NormOptimal", "NotDesignedError",
     "PDType", "PType", "Plant", "PlantZeros", "SolverFailure", "TimeDomainError", "UnstableSystemError",

@@ -46,7 +46,14 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 
 from ._validation import as_real_array
-from .exceptions import DimensionError, InaccurateSolutionWarning, NonFiniteError, SolverFailure, WorkbenchError
+from .exceptions import (
+    DimensionError,
+    InaccurateSolutionWarning,
+    InfeasibleError,
+    NonFiniteError,
+    SolverFailure,
+    WorkbenchError,
+)
 
 Matrix = np.ndarray | sp.spmatrix | sp.sparray
 
@@ -142,7 +149,7 @@ class Bounds:
         lo, hi = out
         if np.any(lo > hi):
             i = int(np.argmax(lo > hi))
-            raise WorkbenchError(
+            raise InfeasibleError(
                 f"{owner}: {name} are infeasible: lower {lo[i]:.6g} > upper {hi[i]:.6g} at sample {i // width},"
                 f" channel {i % width}"
             )
@@ -517,7 +524,7 @@ class ConvexProgramme:
             raise SolverFailure(f"{self.solver} failed on the {qp.formulation} programme: {exc}") from exc
         status = self.problem.status
         if status in ("infeasible", "infeasible_inaccurate"):
-            raise SolverFailure(self._infeasibility_message(status))
+            raise InfeasibleError(self._infeasibility_message(status))
         if status not in ("optimal", "optimal_inaccurate"):
             raise SolverFailure(f"{self.solver} returned status {status!r} on the {qp.formulation} programme")
         if status == "optimal_inaccurate":

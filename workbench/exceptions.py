@@ -40,6 +40,10 @@ class SolverFailure(WorkbenchError, RuntimeError):
     """A numerical solver did not return an optimal solution (the message gives its status)."""
 
 
+class InfeasibleError(SolverFailure):
+    """A programme's constraints cannot hold together (the message names the constraint families)."""
+
+
 class WorkbenchWarning(UserWarning):
     """Base class of the workbench's warnings (turned into errors in the test suite)."""
 

@@ -15,12 +15,15 @@ from typing import Any
 import numpy as np
 import pytest
 
+from tests.reference import lifted_plant
 from workbench import (
     Arimoto,
     DimensionError,
     DType,
     KimBien,
     LiftedSystem,
+    ModelInverse,
+    NormOptimal,
     NotDesignedError,
     PDType,
     Plant,
@@ -63,6 +66,11 @@ class Case:
 
 
 G_KB, LAM, PHI, THETA = 0.7 / CB, 2.0, 0.5, 0.8
+G_REF = lifted_plant(SISO.A, SISO.B, SISO.C, N, 1)
+G_REF_SIMO = lifted_plant(SIMO.A, SIMO.B, SIMO.C, N, 1)
+NOILC_L0 = np.linalg.solve(G_REF.T @ G_REF + 1e-6 * I_N, G_REF.T)
+_QS = np.kron(I_N, np.diag([1.0, 1e-2]))
+NOILC_L0_SIMO = np.linalg.solve(G_REF_SIMO.T @ _QS @ G_REF_SIMO + 1e-6 * I_N, G_REF_SIMO.T @ _QS)
 CASES = [
     Case("PType", lambda: PType(0.9 / CB), SISO, 0.9 / CB * I_N),
     Case("DType", lambda: DType(0.4), SISO, 0.4 / T * (I_N - S_N)),
@@ -78,8 +86,16 @@ CASES = [
          simo_pd([5.0, -3.0], [0.0, 0.02])),
     Case("PType-simo", lambda: PType([[100.0, 20.0]]), SIMO, simo_pd([100.0, 20.0], [0.0, 0.0])),
     Case("DType-simo", lambda: DType([[0.1, 0.05]]), SIMO, simo_pd([0.0, 0.0], [0.1, 0.05])),
+    # the lifted (time-varying) laws, against numpy's inverse of the loop-built lifted plant
+    Case("NormOptimal", lambda: NormOptimal(Q=1.0, R=1e-6), SISO, NOILC_L0),
+    Case("NormOptimal-simo", lambda: NormOptimal(Q=[1.0, 1e-2], R=1e-6), SIMO, NOILC_L0_SIMO),
+    Case("ModelInverse", lambda: ModelInverse(), SISO, np.linalg.inv(G_REF)),
+    Case("ModelInverse-regularised", lambda: ModelInverse(rho=1e-6), SISO,
+         np.linalg.solve(G_REF.T @ G_REF + 1e-6 * I_N, G_REF.T)),
 ]
 IDS = [c.name for c in CASES]
+# the laws that are LTI learning filters (NormOptimal and ModelInverse are time-varying over the trial)
+FILTER_CASES = [c for c in CASES if not c.name.startswith(("NormOptimal", "ModelInverse"))]
 
 _LIFTED: dict[str, LiftedSystem] = {}
 
@@ -165,7 +181,7 @@ def test_update_equals_lifted_law(case):
     np.testing.assert_allclose(vec(op.update(u, e)), vec(u) + case.L0 @ vec(e), rtol=0, atol=1e-11 * scale)
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", FILTER_CASES, ids=[c.name for c in FILTER_CASES])
 def test_L0_equals_filter_lifted_at_relative_degree_shift(case):
     op = case.make().design(lifted_for(case.plant))
     r = op.lifted_.r

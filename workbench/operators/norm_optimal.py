@@ -243,7 +243,7 @@ class NormOptimal(LearningOperator):
 
     @property
     def objective_(self) -> float:
-        """Objective of the last solve, :math:`\|e_{k+1}\|_Q^2 + \|\Delta u\|_R^2 (+ \|u_{k+1}\|_S^2)`."""
+        r"""Objective of the last solve, :math:`\|e_{k+1}\|_Q^2 + \|\Delta u\|_R^2 (+ \|u_{k+1}\|_S^2)`."""
         if not hasattr(self, "solution_"):
             raise NotDesignedError(f"{type(self).__name__}.objective_: no update has been solved yet")
         return self.solution_.objective

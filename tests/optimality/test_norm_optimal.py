@@ -1,0 +1,325 @@
+"""Optimality of the norm-optimal programmes, against references that do not share our code.
+
+* the closed form ``(G^T Q G + R)^-1 G^T Q e`` with ``G`` built by explicit loops
+  (``tests/reference.lifted_plant``) and numpy's dense solve;
+* a second solver (OSQP with polishing) on an independently written cvxpy programme over the
+  same reference ``G``;
+* the dense and the sparse formulations against each other, and the banded KKT solve against
+  the Cholesky one;
+* the certificates (our own KKT arithmetic) below 1e-6, and NOILC's theory (the error norm on
+  the model never increases; every constraint holds at every trial) over random plants.
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tests.reference import lifted_plant
+from tests.strategies import stable_discrete_plants
+from workbench import (
+    Bounds,
+    DimensionError,
+    InfeasibleError,
+    NormOptimal,
+    NotDesignedError,
+    Plant,
+    SolverFailure,
+    WorkbenchError,
+    lift,
+    vec,
+)
+from workbench.convex import ConvexProgramme
+
+DT = 0.01
+KB = Plant.from_ss([[0.0, 1.0], [-1.0, -2.0]], [[0.0], [1.0]], [[0.0, 1.0]], name="Kim-Bien").discretize(DT)
+KB2 = Plant.from_ss([[0.0, 1.0], [-1.0, -2.0]], [[0.0], [1.0]], np.eye(2), name="Kim-Bien pos+vel").discretize(DT)
+# relative degree 2 (position output of a double integrator-like plant) and 0 (a direct feedthrough)
+R2 = Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(DT)
+R0 = Plant.from_ss([[0.9]], [[1.0]], [[0.5]], [[0.3]], dt=DT, name="feedthrough")
+
+
+def reference_G(plant: Plant, N: int) -> np.ndarray:
+    if plant.relative_degree == 0:
+        h = np.vstack([plant.D[None], np.array([plant.C @ np.linalg.matrix_power(plant.A, k) @ plant.B
+                                                 for k in range(N)])])
+        G = np.zeros((N * plant.ny, N * plant.nu))
+        for i in range(N):
+            for j in range(i + 1):
+                G[i, j] = h[i - j][0, 0]
+        return G
+    return lifted_plant(plant.A, plant.B, plant.C, N, plant.relative_degree)
+
+
+def closed_form(G, e, Qd, R, S=None, u=None):
+    """du = (G^T Q G + R + S)^-1 (G^T Q e - S u) with diagonal Q (a vector)."""
+    H = G.T @ (Qd[:, None] * G) + R * np.eye(G.shape[1])
+    rhs = G.T @ (Qd * e)
+    if S is not None:
+        H = H + S * np.eye(G.shape[1])
+        rhs = rhs - S * u
+    return np.linalg.solve(H, rhs)
+
+
+def data(N, nu, ny, seed=0, scale=1.0):
+    rng = np.random.default_rng(seed)
+    return rng.standard_normal((N, nu)) * 0.1, scale * rng.standard_normal((N, ny))
+
+
+# ----------------------------------------------------------------------------- unconstrained
+@pytest.mark.parametrize("plant", [KB, KB2, R2, R0], ids=["r1", "simo", "r2", "r0"])
+@pytest.mark.parametrize("formulation", ["dense", "sparse"])
+def test_unconstrained_update_equals_closed_form(plant, formulation):
+    N = 120
+    G = reference_G(plant, N)
+    u, e = data(N, plant.nu, plant.ny, seed=1)
+    Qd = np.tile([1.0, 0.3][: plant.ny], N)
+    op = NormOptimal(Q=[1.0, 0.3][: plant.ny], R=1e-4, formulation=formulation).design(lift(plant, N))
+    assert op.method_ == ("cholesky" if formulation == "dense" else "banded")
+    du = vec(op.update(u, e) - u)
+    ref = closed_form(G, vec(e), Qd, 1e-4)
+    np.testing.assert_allclose(du, ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+    assert op.certificate_.max_residual < 1e-10
+    # the predicted error is e - G du
+    np.testing.assert_allclose(vec(op.predicted_error_), vec(e) - G @ ref, atol=1e-8 * np.abs(e).max())
+
+
+def test_cvxpy_solution_of_the_unconstrained_programme_equals_closed_form():
+    """The same programme handed to clarabel (no fast path) gives the closed form to 1e-8."""
+    N = 150
+    for form in ("dense", "sparse"):
+        op = NormOptimal(Q=1.0, R=1e-3, S=1e-2, formulation=form).design(lift(KB, N))
+        u, e = data(N, 1, 1, seed=2)
+        sol = ConvexProgramme(op.programme_).solve(vec(u), vec(e))
+        ref = closed_form(reference_G(KB, N), vec(e), np.ones(N), 1e-3, S=1e-2, u=vec(u))
+        got = op.programme_.input_of(sol.z)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+        np.testing.assert_allclose(vec(op.update(u, e) - u), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+        assert sol.certificate.max_residual < 1e-6
+
+
+def test_per_sample_weights():
+    """Q zero on the first 20 samples (a free transient) and R growing along the trial."""
+    N = 100
+    Qs = np.ones(N)
+    Qs[:20] = 0.0
+    Rs = np.linspace(1e-4, 1e-2, N)
+    G = reference_G(KB, N)
+    u, e = data(N, 1, 1, seed=3)
+    op = NormOptimal(Q=Qs, R=Rs[:, None]).design(lift(KB, N))
+    H = G.T @ (Qs[:, None] * G) + np.diag(Rs)
+    ref = np.linalg.solve(H, G.T @ (Qs * vec(e)))
+    np.testing.assert_allclose(vec(op.update(u, e) - u), ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+
+
+def test_banded_solve_equals_cholesky_on_a_longer_trial():
+    N = 1500
+    u, e = data(N, 1, 1, seed=4)
+    lifted = lift(R2, N)
+    a = NormOptimal(Q=1.0, R=1e-3, formulation="dense").design(lifted).update(u, e)
+    b_op = NormOptimal(Q=1.0, R=1e-3, formulation="sparse").design(lifted)
+    b = b_op.update(u, e)
+    np.testing.assert_allclose(b - u, a - u, rtol=0, atol=1e-8 * np.abs(a - u).max())
+    assert b_op._solver.kl <= 3 * (R2.nx + R2.nu)  # banded: no dense N x N matrix
+
+
+def test_lifted_matrices_only_for_the_linear_law():
+    lifted = lift(KB, 50)
+    L0, L1 = NormOptimal(Q=1.0, R=1e-3).design(lifted).lifted_matrices()
+    G = reference_G(KB, 50)
+    np.testing.assert_allclose(L0, np.linalg.solve(G.T @ G + 1e-3 * np.eye(50), G.T), atol=1e-9 * np.abs(L0).max())
+    assert L1 is None
+    with pytest.raises(WorkbenchError, match="not a linear law"):
+        NormOptimal(Q=1.0, R=1e-3, bounds=(-1, 1)).design(lifted).lifted_matrices()
+    with pytest.raises(WorkbenchError, match="affine"):
+        NormOptimal(Q=1.0, R=1e-3, S=1.0).design(lifted).lifted_matrices()
+
+
+# ----------------------------------------------------------------------------- constrained
+def constrained_ops(N, formulation, reference=None):
+    F = np.zeros((1, N))
+    F[0, :] = 1.0 / N  # the mean input
+    return NormOptimal(
+        Q=1.0, R=1e-4, bounds=(-0.8, 0.9), rate_bounds=(-0.05, 0.05), output_bounds=(-0.5, 0.4),
+        inequalities=(F, np.array([0.2])), formulation=formulation,
+    )
+
+
+@pytest.mark.parametrize("formulation", ["dense", "sparse"])
+def test_constrained_certificate_and_constraints(formulation):
+    N = 150
+    lifted = lift(KB, N)
+    ref = 0.45 * np.sin(np.linspace(0, 2 * np.pi, N))[:, None]
+    op = constrained_ops(N, formulation).design(lifted, reference=ref)
+    assert op.method_ == "cvxpy" and op.formulation_ == formulation
+    u = np.zeros((N, 1))
+    for _ in range(3):
+        e = ref - lifted.response(u)
+        u = op.update(u, e)
+        cert = op.certificate_
+        assert op.status_ == "optimal"
+        assert cert.max_residual < 1e-6, cert
+        y = lifted.response(u)
+        assert u.min() >= -0.8 - 1e-7 and u.max() <= 0.9 + 1e-7
+        assert np.abs(np.diff(u[:, 0])).max() <= 0.05 + 1e-7
+        assert y.min() >= -0.5 - 1e-7 and y.max() <= 0.4 + 1e-7
+        assert u.mean() <= 0.2 + 1e-7
+    assert sum(cert.active.values()) > 0  # the bounds do bite (the reference peaks above 0.4)
+
+
+def test_dense_and_sparse_formulations_agree():
+    N = 120
+    lifted = lift(KB2, N)
+    ref = np.column_stack([np.sin(np.linspace(0, 2 * np.pi, N)), np.zeros(N)])
+    ops = {f: NormOptimal(Q=[1.0, 1e-2], R=1e-4, bounds=(-0.6, 0.6), formulation=f).design(lifted) for f in ("dense", "sparse")}
+    u = np.zeros((N, 1))
+    e = ref - lifted.response(u)
+    for op in ops.values():
+        op.update(u, e)
+    J = {f: op.objective_ for f, op in ops.items()}
+    assert abs(J["dense"] - J["sparse"]) <= 1e-8 * abs(J["dense"])
+    for op in ops.values():
+        assert op.certificate_.max_residual < 1e-6
+
+
+def test_constrained_optimum_against_osqp_on_an_independent_programme():
+    """OSQP (polished) on a programme written here from the loop-built G: objective to 1e-6."""
+    N = 100
+    G = reference_G(KB, N)
+    rng = np.random.default_rng(7)
+    uk = np.clip(0.1 * rng.standard_normal(N), -0.4, 0.4)
+    ek = 2.0 * np.sin(np.linspace(0, 3 * np.pi, N)) + 0.1 * rng.standard_normal(N)
+    du = cp.Variable(N)
+    u_next = uk + du
+    prob = cp.Problem(
+        cp.Minimize(cp.sum_squares(ek - G @ du) + 1e-3 * cp.sum_squares(du)),
+        [u_next >= -0.4, u_next <= 0.5, cp.abs(u_next[1:] - u_next[:-1]) <= 0.02],
+    )
+    prob.solve(solver="OSQP", eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=200000)
+    assert prob.status == "optimal"
+    op = NormOptimal(Q=1.0, R=1e-3, bounds=(-0.4, 0.5), rate_bounds=(-0.02, 0.02), formulation="sparse")
+    op.design(lift(KB, N)).update(uk[:, None], ek[:, None])
+    assert abs(op.objective_ - prob.value) <= 1e-6 * abs(prob.value)
+    assert op.certificate_.max_residual < 1e-6
+    assert op.certificate_.active["input bounds"] + op.certificate_.active["rate bounds"] > 5
+
+
+def test_programme_is_built_once_and_is_dpp():
+    N = 80
+    op = NormOptimal(Q=1.0, R=1e-3, bounds=(-1, 1)).design(lift(KB, N))
+    prob = op._solver.problem
+    assert prob.is_dpp()
+    u, e = data(N, 1, 1)
+    op.update(u, e)
+    op.update(u, 2 * e)
+    assert op._solver.problem is prob
+
+
+def test_solver_choice_is_honoured():
+    N = 60
+    u, e = data(N, 1, 1, seed=9)
+    a = NormOptimal(Q=1.0, R=1e-3, bounds=(-0.1, 0.1), solver="CLARABEL").design(lift(KB, N))
+    b = NormOptimal(Q=1.0, R=1e-3, bounds=(-0.1, 0.1), solver="OSQP",
+                    solver_options={"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True}).design(lift(KB, N))
+    a.update(u, e)
+    b.update(u, e)
+    assert abs(a.objective_ - b.objective_) <= 1e-6 * a.objective_
+    with pytest.raises(SolverFailure, match="not installed"):
+        NormOptimal(Q=1.0, R=1e-3, bounds=(-1, 1), solver="NOSUCH").design(lift(KB, N))
+
+
+# ----------------------------------------------------------------------------- bad input
+def test_infeasible_constraints_name_the_families():
+    N = 50
+    lifted = lift(KB, N)
+    with pytest.raises(InfeasibleError, match="lower 1 > upper 0.5 at sample 0"):
+        NormOptimal(bounds=(1.0, 0.5)).design(lifted)
+    # inputs held at >= 0.5 drive the (positive-gain) output above 0.01
+    ref = np.zeros((N, 1))
+    op = NormOptimal(bounds=(0.5, 1.0), output_bounds=(-1.0, 0.01)).design(lifted, reference=ref)
+    with pytest.raises(InfeasibleError, match="input bounds and output bounds"):
+        u = np.full((N, 1), 0.7)
+        op.update(u, ref - lifted.response(u))
+    assert issubclass(InfeasibleError, SolverFailure)
+
+
+def test_bad_weights_and_arguments():
+    lifted = lift(KB, 30)
+    with pytest.raises(DimensionError, match="positive semidefinite"):
+        NormOptimal(Q=-1.0).design(lifted)
+    with pytest.raises(DimensionError, match="symmetric"):
+        NormOptimal(Q=[[1.0, 0.5], [0.0, 1.0]]).design(lift(KB2, 30))
+    with pytest.raises(DimensionError, match="Q must be"):
+        NormOptimal(Q=np.ones(7)).design(lifted)
+    with pytest.raises(WorkbenchError, match="pass the reference"):
+        NormOptimal(output_bounds=(-1, 1)).design(lifted)
+    with pytest.raises(DimensionError, match="inequalities F"):
+        NormOptimal(inequalities=(np.ones((2, 5)), np.ones(2))).design(lifted)
+    with pytest.raises(DimensionError, match="bounds must be"):
+        NormOptimal(bounds=3.0)
+    with pytest.raises(ValueError, match="formulation"):
+        NormOptimal(formulation="fast")
+    with pytest.raises(NotDesignedError):
+        NormOptimal().certificate_  # noqa: B018
+    with pytest.raises(SolverFailure, match="positive definite"):
+        NormOptimal(Q=0.0, R=0.0).design(lifted)
+    assert isinstance(NormOptimal(bounds=Bounds(-1, 1)).bounds, Bounds)
+
+
+# ----------------------------------------------------------------------------- the theory
+@st.composite
+def noilc_cases(draw):
+    plant = draw(stable_discrete_plants(max_states=3, max_outputs=2, relative_degree_one=True))
+    seed = draw(st.integers(0, 2**31))
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(0.1, 2.0, plant.ny)
+    r = 10.0 ** rng.uniform(-5, -1)
+    lo, hi = -rng.uniform(0.05, 2.0), rng.uniform(0.05, 2.0)
+    rate = rng.uniform(0.01, 1.0)
+    return plant, q, r, (lo, hi), rate, seed
+
+
+@settings(max_examples=15, deadline=None)
+@given(noilc_cases())
+def test_noilc_error_never_increases_and_constraints_hold(case):
+    """On the model, u_{k+1} = u_k is feasible, so ||e_{k+1}||_Q^2 + ||du||_R^2 <= ||e_k||_Q^2."""
+    plant, q, r, (lo, hi), rate, seed = case
+    N = 60
+    lifted = lift(plant, N)
+    rng = np.random.default_rng(seed)
+    ref = np.cumsum(rng.standard_normal((N, plant.ny)), axis=0) * 0.2
+    op = NormOptimal(Q=q, R=r, bounds=(lo, hi), rate_bounds=(-rate, rate)).design(lifted)
+    u = np.zeros((N, 1))
+    Qd = np.tile(q, N)
+    prev = float(vec(ref) @ (Qd * vec(ref)))
+    for _ in range(4):
+        e = ref - lifted.response(u)
+        J = float(vec(e) @ (Qd * vec(e)))
+        assert J <= prev * (1 + 1e-7) + 1e-10
+        prev = J
+        u_next = op.update(u, e)
+        assert op.certificate_.max_residual < 1e-6
+        assert u_next.min() >= lo - 1e-7 and u_next.max() <= hi + 1e-7
+        assert np.abs(np.diff(u_next[:, 0])).max() <= rate + 1e-7
+        # the objective is at most that of du = 0
+        assert op.objective_ <= J * (1 + 1e-7) + 1e-10
+        u = u_next
+
+
+@settings(max_examples=10, deadline=None)
+@given(stable_discrete_plants(max_states=3, max_outputs=2, relative_degree_one=True), st.integers(0, 2**31))
+def test_unconstrained_noilc_converges_monotonically_on_random_plants(plant, seed):
+    N = 80
+    lifted = lift(plant, N)
+    ref = np.random.default_rng(seed).standard_normal((N, plant.ny))
+    op = NormOptimal(Q=1.0, R=1e-3).design(lifted)
+    u = np.zeros((N, 1))
+    norms = []
+    for _ in range(5):
+        e = ref - lifted.response(u)
+        norms.append(np.linalg.norm(e))
+        u = op.update(u, e)
+    assert all(b <= a * (1 + 1e-9) for a, b in zip(norms, norms[1:], strict=False))
