@@ -24,3 +24,17 @@ def test_readme_tour_runs_and_is_right(capsys):
     H = np.polyval(np.poly([0.0114, 0.276]), z) / (2.12e-4 * np.polyval(np.poly([-0.536]), z))
     np.testing.assert_allclose(crit.value, np.max(np.abs(1 - H * G)), rtol=1e-6)
     assert crit.satisfied
+
+
+def test_readme_noilc_example_is_right():
+    """The second example: the bounds hold, the certificate is tight, and the error is the best the
+    bounds allow (it does not change between the last trials)."""
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    ns: dict = {}
+    exec(compile(blocks[1], "README.md", "exec"), ns)
+    op, u = ns["op"], ns["u"]
+    assert op.method_ == "cvxpy" and op.status_ == "optimal"
+    assert op.certificate_.max_residual < 1e-6
+    assert u.min() >= -10 - 1e-7 and u.max() <= 10 + 1e-7
+    assert np.abs(np.diff(u[:, 0])).max() <= 0.3 + 1e-7
+    assert sum(op.certificate_.active.values()) > 0

@@ -16,8 +16,8 @@ plant. Unconstrained, the update is the linear law
 
 .. math:: u_{k+1} = u_k + (G^T Q G + R)^{-1} G^T Q\, e_k,
 
-computed by a cached Cholesky factor for short trials and by the banded KKT system
-(:class:`~workbench.convex.BandedKKT`, no dense matrix) for long ones. With constraints the
+computed by the banded KKT system (:class:`~workbench.convex.BandedKKT`, no dense matrix), or
+on request by a cached Cholesky factor of the dense :math:`G^T Q G + R`. With constraints the
 programme is posed once in cvxpy and re-solved by clarabel each trial
 (:class:`~workbench.convex.ConvexProgramme`).
 """
@@ -44,12 +44,8 @@ from ..convex import (
     lifted_programme,
 )
 from ..exceptions import DimensionError, NotDesignedError, SolverFailure, WorkbenchError
-from ..lifted import DENSE_LIMIT, LiftedSystem, unvec, vec
+from ..lifted import LiftedSystem, unvec, vec
 from .base import LearningOperator
-
-#: Constrained programmes up to this many decision variables use the dense lifted formulation by
-#: default; above it the sparse state-space one is faster (benchmarks/noilc.py).
-DENSE_PROGRAMME_LIMIT = 100
 
 FORMULATIONS = ("auto", "dense", "sparse")
 
@@ -88,8 +84,10 @@ class NormOptimal(LearningOperator):
     solver : str
         cvxpy solver for the constrained programme (default clarabel).
     formulation : {"auto", "dense", "sparse"}
-        ``"auto"``: unconstrained, the cached Cholesky factor up to ``DENSE_LIMIT`` samples and the
-        banded KKT solve above; constrained, the dense lifted programme only for tiny trials.
+        ``"auto"`` is ``"sparse"``: the banded KKT solve without constraints, the sparse
+        state-space programme with them, both faster than their dense counterparts at every trial
+        length measured (``benchmarks/noilc.py``). ``"dense"``: the cached Cholesky factor of
+        :math:`G^T Q G + R`, or the dense lifted programme.
 
     Attributes set by ``design``
     ----------------------------
@@ -151,12 +149,9 @@ class NormOptimal(LearningOperator):
                 )
             ref = vec(as_trial_signal(owner, "reference", reference, N, ny))
         families = self._families(owner, N, nu, ny, ref)
-        if self.formulation != "auto":
-            form = self.formulation
-        elif self.constrained:
-            form = "dense" if N * nu <= DENSE_PROGRAMME_LIMIT else "sparse"
-        else:
-            form = "dense" if N <= DENSE_LIMIT or "G" in lifted._cache else "sparse"
+        # benchmarks/noilc.py: the sparse programme is faster than the dense one from N = 50 up,
+        # and the banded solve faster than the Cholesky one at every N measured
+        form = "sparse" if self.formulation == "auto" else self.formulation
         qp = lifted_programme(lifted, Q, R, S, form, families)
         self.programme_ = qp
         self.formulation_ = form
