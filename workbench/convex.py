@@ -451,6 +451,13 @@ class Solution:
         return self.qp.objective(self.z, self.u, self.e)
 
 
+_STATUS_HINTS = {
+    "user_limit": ": its iteration or time limit was reached (raise solver_options max_iter / time_limit)",
+    "unbounded": ": the objective is unbounded below (a weight that is not positive semidefinite?)",
+    "unbounded_inaccurate": ": the objective looks unbounded below (check the weights)",
+}
+
+
 class ConvexProgramme:
     """A :class:`QuadraticProgramme` posed once in cvxpy (DPP) and re-solved per trial.
 
@@ -526,7 +533,8 @@ class ConvexProgramme:
         if status in ("infeasible", "infeasible_inaccurate"):
             raise InfeasibleError(self._infeasibility_message(status))
         if status not in ("optimal", "optimal_inaccurate"):
-            raise SolverFailure(f"{self.solver} returned status {status!r} on the {qp.formulation} programme")
+            hint = _STATUS_HINTS.get(status, "")
+            raise SolverFailure(f"{self.solver} returned status {status!r} on the {qp.formulation} programme{hint}")
         if status == "optimal_inaccurate":
             warnings.warn(
                 f"{self.solver} returned 'optimal_inaccurate' on the {qp.formulation} programme",

@@ -23,6 +23,7 @@ from tests.strategies import stable_discrete_plants
 from workbench import (
     Bounds,
     DimensionError,
+    InaccurateSolutionWarning,
     InfeasibleError,
     NormOptimal,
     NotDesignedError,
@@ -229,6 +230,21 @@ def test_solver_choice_is_honoured():
     assert abs(a.objective_ - b.objective_) <= 1e-6 * a.objective_
     with pytest.raises(SolverFailure, match="not installed"):
         NormOptimal(Q=1.0, R=1e-3, bounds=(-1, 1), solver="NOSUCH").design(lift(KB, N))
+
+
+@pytest.mark.filterwarnings("ignore:Solution may be inaccurate")  # cvxpy's own UserWarning beside ours
+def test_solver_status_is_read_not_trusted():
+    """cvxpy does not raise on a failed solve; we do (with the status), and warn on inaccuracy."""
+    N = 100
+    lifted = lift(KB, N)
+    u, e = np.zeros((N, 1)), 5.0 * np.ones((N, 1))
+    op = NormOptimal(Q=1.0, R=1e-4, bounds=(-1, 1), solver_options={"max_iter": 1}).design(lifted)
+    with pytest.raises(SolverFailure, match="'user_limit'.*max_iter"):
+        op.update(u, e)
+    op = NormOptimal(Q=1.0, R=1e-4, bounds=(-1, 1), solver_options={"max_iter": 5}).design(lifted)
+    with pytest.warns(InaccurateSolutionWarning, match="optimal_inaccurate"):
+        op.update(u, e)
+    assert op.status_ == "optimal_inaccurate"
 
 
 # ----------------------------------------------------------------------------- bad input
