@@ -14,8 +14,9 @@ from .bezout import (
 from .higher_order import KimBien
 from .inverse import ModelInverse
 from .norm_optimal import NormOptimal
+from .optimal_filter import OptimalFilter
 
 __all__ = [
     "Arimoto", "DType", "KimBien", "LearningOperator", "ModelInverse", "NormOptimal", "PDType", "PType", "PositionVelocityDesign",
-    "bezout_operator", "optimal_bezout_operator", "pseudo_inverse_operator",
+    "OptimalFilter", "bezout_operator", "optimal_bezout_operator", "pseudo_inverse_operator",
 ]
