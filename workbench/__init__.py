@@ -19,6 +19,7 @@ KimBien               Kim and Bien's law over two past trials (eq. (5) continuou
 NormOptimal           norm-optimal ILC: a convex programme per trial (cvxpy + clarabel) with input,
                       rate, output and linear constraints; closed form or banded solve without them
 ModelInverse          the lifted model inverse, regularised / constrained as a least-squares programme
+OptimalFilter         an FIR learning filter minimising Suzuki's criterion (an SOCP over a frequency grid)
 Bounds, InputBounds   elementwise bounds for the programmes (``convex``)
 
 Stability (``stability``)
@@ -56,7 +57,17 @@ from .exceptions import (
 )
 from .filters import LearningFilter
 from .lifted import LiftedSystem, lift, unvec, vec
-from .operators import Arimoto, DType, KimBien, LearningOperator, ModelInverse, NormOptimal, PDType, PType
+from .operators import (
+    Arimoto,
+    DType,
+    KimBien,
+    LearningOperator,
+    ModelInverse,
+    NormOptimal,
+    OptimalFilter,
+    PDType,
+    PType,
+)
 from .plants import Plant, PlantZeros
 from .simulation import History, run_trials
 from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
@@ -66,7 +77,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputBounds", "KKTCertificate", "KimBien", "LearningDivergenceWarning", "LearningFilter",
-    "LearningOperator", "LiftedSystem", "ModelInverse", "NonFiniteError", "NormOptimal", "NotDesignedError",
+    "LearningOperator", "LiftedSystem", "ModelInverse", "NonFiniteError", "NormOptimal", "OptimalFilter", "NotDesignedError",
     "PDType", "PType", "Plant", "PlantZeros", "SolverFailure", "TimeDomainError", "UnstableSystemError",
     "WorkbenchError", "WorkbenchWarning", "convex", "exceptions", "kim_bien_conditions", "learning_criterion",
     "lift", "lifted_criteria", "operators", "run_trials", "signals", "stability", "unvec", "vec",

@@ -38,3 +38,15 @@ def test_readme_noilc_example_is_right():
     assert u.min() >= -10 - 1e-7 and u.max() <= 10 + 1e-7
     assert np.abs(np.diff(u[:, 0])).max() <= 0.3 + 1e-7
     assert sum(op.certificate_.active.values()) > 0
+    fir = ns["fir"]
+    # the exact criterion of the returned filter, independently: a dense numpy grid
+    plant = ns["position"]
+    w = np.linspace(0, np.pi / 0.01, 100001)
+    z = np.exp(1j * w * 0.01)
+    Gz = np.array([(plant.C @ np.linalg.solve(zz * np.eye(2) - plant.A, plant.B))[0, 0] for zz in z[::50]])
+    c = fir.result_.taps[0]
+    k = np.arange(c.size) - 1  # taps at delays -1..18
+    Hz = (c[None, :] * z[::50, None] ** (-k[None, :])).sum(axis=1)
+    dense = np.max(np.abs(1 - Hz * Gz))
+    assert dense <= fir.criterion_.value * (1 + 1e-9) + 1e-12
+    assert fir.criterion_.value <= dense * 1.01 + 1e-9 and fir.criterion_.value < 0.9
