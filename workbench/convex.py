@@ -237,6 +237,7 @@ def lifted_programme(
     S: np.ndarray | None,
     formulation: str,
     families: Callable[[Matrix, Matrix], list[ConstraintFamily]],
+    time_varying: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> QuadraticProgramme:
     r"""The norm-optimal programme of one trial (Amann, Owens and Rogers, 1996):
 
@@ -250,9 +251,16 @@ def lifted_programme(
     :math:`m = (Q^{1/2} e_k;\ 0;\ -S^{1/2} u_k)`. ``formulation`` is ``"dense"`` (``z = du``,
     :math:`Y = G`) or ``"sparse"`` (``z = (du, dx)``, the dynamics as equalities, ``Y`` the
     sparse output map). ``families(Y, E_u)`` returns the constraint families.
+
+    ``time_varying = (A_t, B_t)``, arrays ``(T, nx, nx)`` and ``(T, nx, nu)`` with
+    ``T = N + r - 1``, replaces the plant's ``A, B`` by a linear time-varying model
+    :math:`\Delta x(t+1) = A_t \Delta x(t) + B_t \Delta u(t)` (a nonlinear plant linearised along
+    a trajectory; sparse formulation only). ``C, D``, ``N`` and ``r`` come from ``lifted``.
     """
     plant = lifted.plant
     N, r, nu, ny, nx = lifted.N, lifted.r, plant.nu, plant.ny, plant.nx
+    if time_varying is not None and formulation != "sparse":
+        raise ValueError("lifted_programme: a time-varying model needs the sparse formulation")
     if formulation == "dense":
         Y: Matrix = lifted.G
         Eu: Matrix = sp.identity(N * nu, format="csr")
@@ -271,7 +279,7 @@ def lifted_programme(
             """Sparse matrix from (row block starts, column block starts, block) triples."""
             rows, cols, vals = [], [], []
             for r0, c0, block in blocks:
-                p, q = block.shape
+                p, q = block.shape[-2:]  # one block for every row start, or one per row start
                 ii, jj = np.meshgrid(np.arange(p), np.arange(q), indexing="ij")
                 rows.append((r0[:, None, None] + ii).ravel())
                 cols.append((c0[:, None, None] + jj).ravel())
@@ -283,7 +291,17 @@ def lifted_programme(
         # dynamics row block t (t = 0..T-1): dx(t+1) - A dx(t) - B du(t) = 0
         t = np.arange(T)
         tA, tB = t[t >= 1], t[t < N]
-        A_eq = coo([(t * nx, xcol(t + 1), np.eye(nx)), (tA * nx, xcol(tA), -plant.A), (tB * nx, tB * nu, -plant.B)],
+        if time_varying is None:
+            A_blocks, B_blocks = -plant.A, -plant.B
+        else:
+            A_t, B_t = (np.asarray(m, dtype=float) for m in time_varying)
+            if A_t.shape != (T, nx, nx) or B_t.shape[1:] != (nx, nu) or B_t.shape[0] < tB.size:
+                raise DimensionError(
+                    f"lifted_programme: time_varying needs A_t ({T}, {nx}, {nx}) and B_t (>= {tB.size}, {nx}, {nu});"
+                    f" got {A_t.shape} and {B_t.shape}"
+                )
+            A_blocks, B_blocks = -A_t[tA], -B_t[tB]
+        A_eq = coo([(t * nx, xcol(t + 1), np.eye(nx)), (tA * nx, xcol(tA), A_blocks), (tB * nx, tB * nu, B_blocks)],
                    (T * nx, n))
         # output increment dy(i) = C dx(i + r) + D du(i + r)
         i = np.arange(N)

@@ -339,3 +339,38 @@ def test_unconstrained_noilc_converges_monotonically_on_random_plants(plant, see
         norms.append(np.linalg.norm(e))
         u = op.update(u, e)
     assert all(b <= a * (1 + 1e-9) for a, b in zip(norms, norms[1:], strict=False))
+
+
+def test_time_varying_programme_equals_an_independent_ltv_closed_form():
+    """A linear time-varying model (a nonlinear plant linearised along a trial): the banded solve
+    equals the closed form with the LTV lifted matrix built by explicit transition products."""
+    from workbench.convex import BandedKKT, block_weights, lifted_programme
+
+    N, nx = 40, 2
+    rng = np.random.default_rng(11)
+    r = 1
+    T = N + r - 1
+    A_t = np.array([[[0.9, 0.1], [-0.05, 0.8]]]) + 0.05 * rng.standard_normal((T, nx, nx))
+    B_t = np.array([[[0.0], [0.1]]]) + 0.02 * rng.standard_normal((T, nx, 1))
+    C = np.array([[1.0, 0.5]])
+    base = Plant.from_ss(A_t[0], B_t[0], C, dt=DT)
+    lifted = lift(base, N)
+    assert lifted.r == 1
+    Q = block_weights("t", "Q", 1.0, N, 1, False)
+    R = block_weights("t", "R", 1e-3, N, 1, False)
+    qp = lifted_programme(lifted, Q, R, None, "sparse", lambda Y, E: [], time_varying=(A_t, B_t))
+    e = rng.standard_normal(N)
+    u = np.zeros(N)
+    du = qp.input_of(BandedKKT(qp).solve(u, e).z)
+    # G[i, l] = C A_{i} ... A_{l+1} B_l for l <= i (the output of sample i is at time i + 1)
+    G = np.zeros((N, N))
+    for i in range(N):
+        for l_ in range(i + 1):
+            Phi = np.eye(nx)
+            for t in range(l_ + 1, i + 1):
+                Phi = A_t[t] @ Phi
+            G[i, l_] = (C @ Phi @ B_t[l_])[0, 0]
+    ref = np.linalg.solve(G.T @ G + 1e-3 * np.eye(N), G.T @ e)
+    np.testing.assert_allclose(du, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    with pytest.raises(DimensionError, match="time_varying"):
+        lifted_programme(lifted, Q, R, None, "sparse", lambda Y, E: [], time_varying=(A_t[:-1], B_t))
