@@ -74,6 +74,11 @@ def block_weights(owner: str, name: str, W, N: int, width: int, definite: bool) 
         blocks = np.broadcast_to(np.diag(w), (N, width, width))
     elif w.ndim == 1 and width == 1 and w.shape == (N,):
         blocks = w.reshape(N, 1, 1)
+    elif w.ndim == 2 and w.shape == (width, width) and N == width > 1:
+        raise DimensionError(
+            f"{owner}: {name} of shape ({width}, {width}) is ambiguous for N = {width} samples of {width} channels"
+            f" (one matrix, or a per-sample diagonal?); pass ({N}, {width}, {width}) blocks"
+        )
     elif w.ndim == 2 and w.shape == (width, width):
         blocks = np.broadcast_to(w, (N, width, width))
     elif w.ndim == 2 and w.shape == (N, width):
@@ -119,9 +124,10 @@ def block_diagonal(blocks: np.ndarray) -> sp.csr_matrix:
 class Bounds:
     """Elementwise bounds ``lower <= v <= upper`` on a trial signal.
 
-    ``lower`` and ``upper`` are scalars, per-channel ``(width,)`` or per-sample ``(N, width)``
-    arrays; ``-inf`` / ``inf`` (or None) leave that side free. Used for input bounds
-    (``InputBounds``), slew-rate bounds on ``u(i+1) - u(i)`` and output bounds.
+    ``lower`` and ``upper`` are scalars, per-channel ``(width,)`` or per-sample ``(n, width)``
+    arrays (``n = N`` for inputs and outputs, ``N - 1`` for rate bounds); ``-inf`` / ``inf`` (or
+    None) leave that side free. Used for input bounds (``InputBounds``), slew-rate bounds on
+    ``u(i+1) - u(i)`` and output bounds.
     """
 
     lower: object = None
@@ -147,6 +153,11 @@ class Bounds:
                 )
             out.append(np.ascontiguousarray(a, dtype=float).reshape(-1))
         lo, hi = out
+        for side, v, bad in (("lower", lo, np.inf), ("upper", hi, -np.inf)):
+            if np.any(v == bad):
+                i = int(np.argmax(v == bad))
+                raise InfeasibleError(f"{owner}: {name}.{side} is {bad} at sample {i // width}, channel {i % width}:"
+                                      " no value satisfies it")
         if np.any(lo > hi):
             i = int(np.argmax(lo > hi))
             raise InfeasibleError(
@@ -344,14 +355,15 @@ class KKTCertificate:
     stationarity
         :math:`\|P z + q + A_{eq}^T \nu + \sum_f A_f^T (\lambda_{h,f} - \lambda_{l,f})\|_\infty`
     primal_feasibility
-        the largest violation of an equality or a bound
+        the largest violation of an equality or a bound, each row scaled by its own size
     dual_feasibility
-        the most negative multiplier of an inequality (:math:`\lambda \ge 0`)
+        the most negative multiplier of an inequality (:math:`\lambda \ge 0`), or the largest
+        multiplier on a side without a bound
     complementarity
         :math:`\max_i |\lambda_i\, s_i|` over inequality rows with slack :math:`s_i`
     duality_gap
         :math:`|f(z) - g(\nu, \lambda)| / \max(1, |f|, |g|)`, with the QP dual
-        :math:`g = -\tfrac12 z^T P z - \sum_f (h_f^T \lambda_{h,f} - l_f^T \lambda_{l,f})`
+        :math:`g = -\tfrac12 z^T P z - \sum_f (h_f^T \lambda_{h,f} - l_f^T \lambda_{l,f}) + c`
     """
 
     stationarity: float
@@ -398,7 +410,6 @@ def kkt_certificate(
     q = qp.linear(u, e)
     Pz = qp.P @ z
     grad_terms = [Pz, q]
-    scale_primal = [1.0]
     primal = 0.0
     if qp.A_eq is not None and qp.A_eq.shape[0]:
         nu = np.zeros(qp.A_eq.shape[0]) if nu is None else nu
@@ -413,19 +424,24 @@ def kkt_certificate(
         Az = fam.A @ z
         grad_terms.append(fam.A.T @ (lam_h - lam_l))
         lo, hi = fam.lower - o, fam.upper - o
-        viol = np.maximum(0.0, np.maximum(Az - hi, lo - Az))
-        scale = max(1.0, _inf(Az), _inf(np.where(np.isfinite(lo), lo, 0)), _inf(np.where(np.isfinite(hi), hi, 0)))
-        scale_primal.append(scale)
-        primal = max(primal, _inf(viol) / scale)
+        fin_l, fin_h = np.isfinite(lo), np.isfinite(hi)
+        # row by row: one large bound must not hide a violation of a tight one
+        row_scale = np.maximum.reduce([np.ones_like(Az), np.abs(Az), np.where(fin_l, np.abs(lo), 0.0),
+                                       np.where(fin_h, np.abs(hi), 0.0)])
+        viol = np.maximum(0.0, np.maximum(np.where(fin_h, Az - hi, 0.0), np.where(fin_l, lo - Az, 0.0)))
+        primal = max(primal, _inf(viol / row_scale))
         lam_scale = max(1.0, _inf(lam_l), _inf(lam_h))
-        dual_feas = max(dual_feas, max(0.0, -float(np.min(lam_l, initial=0.0)), -float(np.min(lam_h, initial=0.0)))
-                        / lam_scale)
-        s_h = np.where(np.isfinite(hi), hi - Az, 0.0)
-        s_l = np.where(np.isfinite(lo), Az - lo, 0.0)
+        # lambda >= 0, and zero on a side without a bound (it would be a force from nowhere)
+        bad = np.concatenate([np.maximum(0.0, -lam_l), np.maximum(0.0, -lam_h),
+                              np.abs(np.where(fin_l, 0.0, lam_l)), np.abs(np.where(fin_h, 0.0, lam_h))])
+        dual_feas = max(dual_feas, _inf(bad) / lam_scale)
+        s_h = np.where(fin_h, hi - Az, 0.0)
+        s_l = np.where(fin_l, Az - lo, 0.0)
         comp = max(comp, _inf(lam_h * s_h), _inf(lam_l * s_l))
-        dual_bound_term += float(np.where(np.isfinite(hi), hi, 0.0) @ lam_h - np.where(np.isfinite(lo), lo, 0.0) @ lam_l)
-        active[fam.name] = int(np.sum(np.isfinite(hi) & (np.abs(hi - Az) <= active_tol * scale))
-                               + np.sum(np.isfinite(lo) & (np.abs(Az - lo) <= active_tol * scale)))
+        dual_bound_term += float(np.where(fin_h, hi, 0.0) @ lam_h - np.where(fin_l, lo, 0.0) @ lam_l)
+        at_h = fin_h & (np.abs(hi - Az) <= active_tol * row_scale)
+        at_l = fin_l & (np.abs(Az - lo) <= active_tol * row_scale)
+        active[fam.name] = int(np.sum(at_h | at_l))  # an equality row (lo == hi) counts once
     grad = np.sum(grad_terms, axis=0)
     stationarity = _inf(grad) / max(1.0, *(_inf(g) for g in grad_terms))
     c = qp.constant(u, e)
@@ -580,20 +596,36 @@ class ConvexProgramme:
         return out
 
     def _infeasibility_message(self, status: str) -> str:
-        """Name the families that carry the Farkas certificate (the constraints in conflict)."""
-        weights = {}
-        for fam, _, _, _, _, c_lo, c_hi in self._rows:
-            w = 0.0
-            for c in (c_lo, c_hi):
-                if c is not None and c.dual_value is not None:
-                    w += float(np.abs(c.dual_value).sum())
-            weights[fam.name] = w
-        total = sum(weights.values())
-        names = [n for n, w in weights.items() if total > 0 and w > 1e-6 * total]
-        which = " and ".join(names) if names else "the constraints"
+        """Name an irreducible set of conflicting families.
+
+        Clarabel's Farkas certificate gives the candidates (interior-point certificates are dense,
+        so it may name families that play no part); a deletion filter then drops each family whose
+        removal leaves the rest infeasible (one feasibility solve per candidate, on failure only).
+        """
+        import cvxpy as cp
+
+        cons = {fam.name: [c for c in (c_lo, c_hi) if c is not None] for fam, _, _, _, _, c_lo, c_hi in self._rows}
+        weight = {n: sum(float(np.abs(c.dual_value).sum()) for c in cs if c.dual_value is not None)
+                  for n, cs in cons.items()}
+        keep = [n for n, w in weight.items() if w > 0] or list(cons)
+        base = [] if self._eq is None else [self._eq]
+
+        def infeasible(names: list[str]) -> bool:
+            prob = cp.Problem(cp.Minimize(0), base + [c for n in names for c in cons[n]])
+            try:
+                prob.solve(solver=self.solver, **self.solver_options)
+            except Exception:  # noqa: BLE001 - a crashed feasibility solve proves nothing: keep the family
+                return False
+            return prob.status in ("infeasible", "infeasible_inaccurate")
+
+        for name in list(keep):
+            rest = [n for n in keep if n != name]
+            if rest and infeasible(rest):
+                keep = rest
+        which = " and ".join(keep) if len(keep) > 1 else keep[0] + " alone"
         return (
-            f"{self.solver}: the {self.qp.formulation} programme is {status}: {which} cannot hold together"
-            f" for this trial (loosen them, or start from an input that satisfies them)"
+            f"{self.solver}: the {self.qp.formulation} programme is {status}: {which} cannot be met"
+            f" for this trial (together with the plant's dynamics); loosen them"
         )
 
 

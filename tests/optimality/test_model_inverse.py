@@ -127,3 +127,24 @@ def test_a_separate_model_is_used_and_checked():
         ModelInverse(gain=0.5, bounds=(-1, 1))
     with pytest.raises(ValueError, match="rho"):
         ModelInverse(rho=-1.0)
+
+
+def test_gain_applies_to_the_regularised_inverse():
+    N = 20
+    lifted = lift(MP, N)
+    e = np.random.default_rng(0).standard_normal((N, 1))
+    G = lifted_plant(MP.A, MP.B, MP.C, N, 1)
+    ref = 0.5 * np.linalg.solve(G.T @ G + 1e-3 * np.eye(N), G.T @ vec(e))
+    op = ModelInverse(rho=1e-3, gain=0.5).design(lifted)
+    np.testing.assert_allclose(vec(op.update(np.zeros((N, 1)), e)), ref, atol=1e-10 * np.abs(ref).max())
+    np.testing.assert_allclose(op.lifted_matrices()[0] @ vec(e), ref, atol=1e-10 * np.abs(ref).max())
+
+
+def test_mixed_relative_degrees_refuse_the_exact_inverse():
+    p = Plant.from_ss([[0.9, 1.0, 0.0], [0.0, 0.8, 0.0], [0.0, 0.0, 0.5]], [[0, 0], [1, 0], [0, 1]],
+                      [[1, 0, 0], [0, 0, 1]], dt=DT)
+    assert sorted(p.relative_degrees) == [1, 2]
+    with pytest.raises(DimensionError, match="different relative degrees"):
+        ModelInverse().design(lift(p, 10))
+    op = ModelInverse(rho=1e-3).design(lift(p, 10))
+    assert np.all(np.isfinite(op.update(np.zeros((10, 2)), np.ones((10, 2)))))

@@ -256,7 +256,7 @@ def test_infeasible_constraints_name_the_families():
     # inputs held at >= 0.5 drive the (positive-gain) output above 0.01
     ref = np.zeros((N, 1))
     op = NormOptimal(bounds=(0.5, 1.0), output_bounds=(-1.0, 0.01)).design(lifted, reference=ref)
-    with pytest.raises(InfeasibleError, match="input bounds and output bounds"):
+    with pytest.raises(InfeasibleError, match="input bounds and output bounds cannot be met"):
         u = np.full((N, 1), 0.7)
         op.update(u, ref - lifted.response(u))
     assert issubclass(InfeasibleError, SolverFailure)
@@ -374,3 +374,70 @@ def test_time_varying_programme_equals_an_independent_ltv_closed_form():
     np.testing.assert_allclose(du, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
     with pytest.raises(DimensionError, match="time_varying"):
         lifted_programme(lifted, Q, R, None, "sparse", lambda Y, E: [], time_varying=(A_t[:-1], B_t))
+
+
+# ----------------------------------------------------------------------------- review findings
+def test_infeasibility_names_only_the_families_in_conflict():
+    """Interior-point Farkas certificates are dense; the deletion filter keeps the irreducible set."""
+    N = 10
+    lifted = lift(KB, N)
+    ref = np.zeros((N, 1))
+    u0 = np.zeros((N, 1))
+    op = NormOptimal(bounds=(-0.01, 0.01), output_bounds=Bounds(lower=10.0), rate_bounds=(-10, 10))
+    with pytest.raises(InfeasibleError, match=r"input bounds and output bounds cannot") as info:
+        op.design(lifted, reference=ref).update(u0, ref - lifted.response(u0))
+    assert "rate" not in str(info.value)
+    lo, hi = np.full((N, 1), -np.inf), np.full((N, 1), np.inf)
+    lo[0] = hi[0] = 0.0
+    lo[-1] = hi[-1] = 1.0  # pinned ends 1 apart, slew 0.01 per sample: impossible in 10 samples
+    op = NormOptimal(bounds=Bounds(lo, hi), rate_bounds=(-0.01, 0.01), output_bounds=(-1e3, 1e3))
+    with pytest.raises(InfeasibleError, match=r"input bounds and rate bounds cannot") as info:
+        op.design(lifted, reference=ref).update(u0, ref - lifted.response(u0))
+    assert "output" not in str(info.value)
+
+
+def test_certificate_rejects_multipliers_without_a_bound_and_scales_rows():
+    from workbench.convex import kkt_certificate
+
+    N = 10
+    lifted = lift(KB, N)
+    op = NormOptimal(Q=1.0, R=1e-3, bounds=Bounds(lower=-100.0), formulation="dense").design(lifted)
+    u, e = data(N, 1, 1, seed=12)
+    op.update(u, e)
+    qp, sol = op.programme_, op.solution_
+    z = sol.z + 0.5
+    lam_h = -(qp.P @ z + qp.linear(vec(u), vec(e)))  # would balance the gradient, but no upper bound exists
+    cert = kkt_certificate(qp, vec(u), vec(e), z, None, {"input bounds": (np.zeros(N), lam_h)})
+    assert cert.stationarity < 1e-12 and cert.dual_feasibility > 1e-3  # |lambda| ~ 5e-3 here
+    # one large bound in the family must not hide a violated tight one
+    hi = np.full((N, 1), 0.1)
+    hi[-1] = 1e9
+    op = NormOptimal(Q=1.0, R=1e-3, bounds=Bounds(-0.1, hi), formulation="dense").design(lifted)
+    op.update(u, 10 * e)
+    qp, sol = op.programme_, op.solution_
+    z = sol.z.copy()
+    z[0] = (0.1 - vec(u)[0]) + 1e-3  # u_(k+1)(0) = 0.101 > 0.1
+    cert = kkt_certificate(qp, vec(u), vec(e) * 10, z, None, sol.multipliers)
+    assert cert.primal_feasibility > 5e-4
+
+
+def test_bounds_that_admit_no_value_and_ambiguous_weights_raise():
+    lifted = lift(KB, 20)
+    with pytest.raises(InfeasibleError, match="lower is inf"):
+        NormOptimal(bounds=Bounds(lower=np.inf)).design(lifted)
+    with pytest.raises(InfeasibleError, match="upper is -inf"):
+        NormOptimal(bounds=Bounds(upper=-np.inf)).design(lifted)
+    two = Plant.from_ss(np.diag([0.5, 0.6]), np.eye(2), np.eye(2), dt=DT)
+    with pytest.raises(DimensionError, match="ambiguous"):
+        NormOptimal(Q=np.eye(2)).design(lift(two, 2))
+    NormOptimal(Q=np.eye(2)).design(lift(two, 3))  # not ambiguous
+
+
+def test_single_row_sparse_inequality():
+    import scipy.sparse as sparse
+
+    N = 30
+    F = sparse.coo_array(np.ones((1, N)) / N)
+    op = NormOptimal(Q=1.0, R=1e-3, inequalities=(F, np.array([0.01]))).design(lift(KB, N))
+    u = op.update(np.zeros((N, 1)), np.ones((N, 1)))
+    assert u.mean() <= 0.01 + 1e-8 and op.certificate_.max_residual < 1e-6

@@ -6,7 +6,8 @@ output, :mod:`workbench.lifted`), the inverse law
 .. math:: u_{k+1} = Q_f\big(u_k + \gamma\, \hat G^{-1} e_k\big)
 
 gives :math:`e_{k+1} = (1 - \gamma) e_k` on the model: dead-beat for :math:`\gamma = 1`. On the
-plant :math:`G = \hat G (I + \Delta)`, it converges monotonically iff
+plant :math:`G = (I + \Delta) \hat G` (left multiplicative uncertainty), the error evolves by
+:math:`e_{k+1} = (I - \gamma (I + \Delta)) e_k`, so it converges monotonically iff
 :math:`\|I - \gamma (I + \Delta)\| < 1` (Harte, Hätönen and Owens, 2005), and the optional
 Q-filter :math:`Q_f` (a zero-phase low-pass learning filter) trades the final error for
 robustness. For a nonminimum-phase model the lifted inverse grows like :math:`|z_0|^N`
@@ -32,7 +33,7 @@ import scipy.linalg as sla
 import scipy.linalg.lapack as lapack
 
 from .._validation import as_real_array, as_trial_signal
-from ..exceptions import DimensionError, InaccurateSolutionWarning, TimeDomainError, WorkbenchError
+from ..exceptions import DimensionError, InaccurateSolutionWarning, SolverFailure, TimeDomainError, WorkbenchError
 from ..filters import LearningFilter
 from ..lifted import LiftedSystem, lift, unvec, vec
 from ..plants import Plant
@@ -80,7 +81,8 @@ class ModelInverse(LearningOperator):
     bounds, rate_bounds, output_bounds : optional
         Constraints, as for :class:`NormOptimal` (then ``gain`` must be 1).
     condition_limit : float
-        Warn (``InaccurateSolutionWarning``) when the condition number of :math:`\hat G` exceeds it.
+        Warn (``InaccurateSolutionWarning``) when the condition number of :math:`\hat G` exceeds it
+        (exact inverse only; ``rho > 0`` regularises it).
 
     Attributes set by ``design``
     ----------------------------
@@ -141,10 +143,17 @@ class ModelInverse(LearningOperator):
             raise DimensionError(
                 f"{owner}: the exact inverse needs as many inputs as outputs (got {lifted.nu}, {lifted.ny}); use rho > 0"
             )
+        if exact and len(set(model.relative_degrees)) > 1:
+            raise DimensionError(
+                f"{owner}: the model's outputs have different relative degrees {model.relative_degrees}: its lifted"
+                " matrix is singular (an output sees the input a sample later than the pairing assumes); use rho > 0"
+            )
         G = ml.G
         siso = lifted.nu == lifted.ny == 1
         self.condition_ = condition_number(G, lower_triangular=siso)
-        if self.condition_ > self.condition_limit:
+        if exact and not np.isfinite(self.condition_):
+            raise SolverFailure(f"{owner}: the lifted model is singular (condition number inf); use rho > 0")
+        if exact and self.condition_ > self.condition_limit:  # the regularised forms are well posed
             warnings.warn(
                 f"{owner}: the lifted model{' ' + model.name if model.name else ''} over N = {lifted.N} samples has"
                 f" condition number"
@@ -168,7 +177,7 @@ class ModelInverse(LearningOperator):
     def _inverse_increment(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
         """:math:`\\gamma \\hat G^{-1} e` (or the programme's optimum) as an ``(N, nu)`` signal."""
         if self.inner_ is not None:
-            return self.inner_.update(u, e) - u
+            return self.gain * (self.inner_.update(u, e) - u)  # gain is 1 with constraints
         G = self.model_lifted_.G
         ev = vec(e)
         du = sla.solve_triangular(G, ev, lower=True) if self._lu is None else sla.lu_solve(self._lu, ev)
@@ -198,7 +207,8 @@ class ModelInverse(LearningOperator):
         if self.q_filter is not None:
             raise WorkbenchError(f"{type(self).__name__}: with a Q-filter, u_(k+1) = Q_f u_k + ...: no (L0, L1) form")
         if self.inner_ is not None:
-            return self.inner_.lifted_matrices()
+            L0, _ = self.inner_.lifted_matrices()
+            return self.gain * L0, None
         G = self.model_lifted_.G
         eye = np.eye(G.shape[0])
         inv = sla.solve_triangular(G, eye, lower=True) if self._lu is None else sla.lu_solve(self._lu, eye)

@@ -77,7 +77,8 @@ class NormOptimal(LearningOperator):
         allowed where :math:`G^T Q G` is definite (the constrained lifted inverse). For a plant
         with two outputs (position and velocity), ``Q`` is ``(2,)`` or ``(2, 2)``.
     bounds, rate_bounds, output_bounds : Bounds or (lower, upper), optional
-        On :math:`u_{k+1}(i)`, on :math:`u_{k+1}(i+1) - u_{k+1}(i)`, and on the predicted output
+        On :math:`u_{k+1}(i)`, on :math:`u_{k+1}(i+1) - u_{k+1}(i)` (per-sample arrays ``(N - 1, nu)``),
+        and on the predicted output
         :math:`y_d(i + r) - e_{k+1}(i)` (which needs the reference: ``design(lifted, reference)``).
     inequalities : (F, g), optional
         General linear inequalities :math:`F\, \mathrm{vec}(u_{k+1}) \le g` (dense or sparse ``F``).
@@ -86,7 +87,7 @@ class NormOptimal(LearningOperator):
     formulation : {"auto", "dense", "sparse"}
         ``"auto"`` is ``"sparse"``: the banded KKT solve without constraints, the sparse
         state-space programme with them, both faster than their dense counterparts at every trial
-        length measured (``benchmarks/noilc.py``). ``"dense"``: the cached Cholesky factor of
+        length measured, from N = 50 up (``benchmarks/noilc.py``). ``"dense"``: the cached Cholesky factor of
         :math:`G^T Q G + R`, or the dense lifted programme.
 
     Attributes set by ``design``
@@ -188,7 +189,7 @@ class NormOptimal(LearningOperator):
             specs.append(("rate bounds", Dm, lo, hi, lambda u, e, Dm=Dm: Dm @ u))
         if self.inequalities is not None:
             F, g = self.inequalities
-            F = F if sp.issparse(F) else as_real_array(owner, "inequalities F", F, ndim=2)
+            F = sp.csr_matrix(F) if sp.issparse(F) else as_real_array(owner, "inequalities F", F, ndim=2)
             g = as_real_array(owner, "inequalities g", g, ndim=1)
             if F.shape[1] != N * nu or F.shape[0] != g.size:
                 raise DimensionError(
