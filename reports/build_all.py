@@ -7,7 +7,7 @@ import sys
 import time
 
 #: The report modules, in the order they are built.
-REPORTS = ["kim_bien", "suzuki_stability", "noilc"]
+REPORTS = ["kim_bien", "suzuki_stability", "noilc", "suzuki_arm"]
 
 
 def main(names: list[str] | None = None) -> int:

@@ -1,5 +1,11 @@
-"""Running trials: the learning loop on a plant (linear here; the nonlinear arm elsewhere)."""
+"""Running trials: the learning loop on a linear plant (``trials``), the nonlinear two-link arm of
+Suzuki et al. (``arm``) and learning on it (``arm_learning``)."""
 
+from .arm import ArmDivergenceError, ArmParameters, ArmTrial, Link, TwoLinkArm
+from .arm_learning import ArmLearningHistory, ArmTask, GaussNewtonILC, circle_task, learn_on_arm
 from .trials import History, run_trials
 
-__all__ = ["History", "run_trials"]
+__all__ = [
+    "ArmDivergenceError", "ArmLearningHistory", "ArmParameters", "ArmTask", "ArmTrial", "GaussNewtonILC", "History",
+    "Link", "TwoLinkArm", "circle_task", "learn_on_arm", "run_trials",
+]

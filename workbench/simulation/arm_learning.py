@@ -1,0 +1,237 @@
+r"""Learning on the nonlinear arm: Suzuki et al.'s per-joint learning laws, run trial by trial.
+
+Each joint has its sampled servo (Fig. 3); the learning changes the servo command
+
+.. math:: U_k(i) = K_P\, q_d(i) + K_V\, \omega_d(i) + v_k(i) \qquad \text{(eq. (18))},
+
+and a per-joint operator maps the joint's error of trial ``k`` to ``U_{k+1} - U_k``. The
+sampled servo has relative degree one, so :math:`U(i)` pairs with the error at sample
+:math:`i + 1` (the lifted convention of :mod:`workbench.lifted`). The operators are designed on
+linear single-joint models; the trials run on the nonlinear coupled arm
+(:mod:`workbench.simulation.arm`), which is the point of Suzuki et al.'s section 5.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import DimensionError, WorkbenchError
+from ..filters import LearningFilter
+from ..operators.base import LearningOperator
+
+
+@dataclass(frozen=True)
+class ArmTask:
+    """A desired joint trajectory at the samples ``i = 0..N``, and the end-effector path it traces."""
+
+    T: float
+    q_d: np.ndarray  # (N + 1, 2)
+    w_d: np.ndarray  # (N + 1, 2)
+    p_d: np.ndarray  # (N + 1, 2)
+
+    @property
+    def N(self) -> int:
+        """Input samples per trial."""
+        return self.q_d.shape[0] - 1
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times ``i T``, ``i = 0..N``."""
+        return np.arange(self.N + 1) * self.T
+
+
+def circle_task(arm, center, radius: float, duration: float, T: float, elbow: str = "down",
+                velocity: str = "difference") -> ArmTask:
+    r"""The circle of Suzuki et al.'s section 5, traced once, rest to rest.
+
+    The angle along the circle follows the quintic :math:`\phi(t) = 2\pi (10 s^3 - 15 s^4 + 6 s^5)`,
+    :math:`s = t / t_f`, from the point :math:`c + (r, 0)`, so the arm starts and ends at rest. Joint
+    angles by inverse kinematics (branch ``elbow``); joint velocities by the backward difference
+    :math:`\omega_d(i) = (q_d(i) - q_d(i-1)) / T` (``velocity="difference"``, as the paper makes
+    them, section 5.2) or analytically by the chain rule (``"exact"``).
+    """
+    N = int(round(duration / T))
+    if N < 2 or abs(N * T - duration) > 1e-9 * duration:
+        raise DimensionError(f"circle_task: duration {duration} s is not a whole number (>= 2) of periods T = {T} s")
+    t = np.arange(N + 1) * T
+    s = t / duration
+    phi = 2 * np.pi * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    dphi = 2 * np.pi * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+    c = np.asarray(center, dtype=float)
+    p = c + radius * np.column_stack([np.cos(phi), np.sin(phi)])
+    q = np.unwrap(arm.inverse_kinematics(p, elbow=elbow), axis=0)
+    if velocity == "difference":
+        w = np.vstack([np.zeros((1, 2)), np.diff(q, axis=0) / T])
+    elif velocity == "exact":
+        pdot = radius * dphi[:, None] * np.column_stack([-np.sin(phi), np.cos(phi)])
+        w = np.array([np.linalg.solve(_jacobian(arm, qi), vi) for qi, vi in zip(q, pdot, strict=True)])
+    else:
+        raise ValueError(f"circle_task: velocity must be 'difference' or 'exact'; got {velocity!r}")
+    return ArmTask(T=T, q_d=q, w_d=w, p_d=p)
+
+
+def _jacobian(arm, q: np.ndarray, h: float = 1e-7) -> np.ndarray:
+    """End-effector Jacobian by central differences of the forward kinematics."""
+    cols = []
+    for j in range(2):
+        dq = np.zeros(2)
+        dq[j] = h
+        cols.append((arm.forward_kinematics(q + dq) - arm.forward_kinematics(q - dq)) / (2 * h))
+    return np.column_stack(cols)
+
+
+JointLaw = LearningFilter | LearningOperator | Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class ArmLearningHistory:
+    r"""What happened over the trials (``K`` trials run; ``diverged_at`` is the 0-based trial that
+    diverged, or None).
+
+    ``integral_error[k, j]`` is :math:`T \sum_i |q_{d,j}(i) - q_j(i)|`, the integral of the absolute
+    position error of joint ``j`` (Fig. 6's axis for link 1); ``sup_error[k, j]`` its maximum.
+    """
+
+    integral_error: np.ndarray
+    sup_error: np.ndarray
+    paths: list[np.ndarray]
+    U: list[np.ndarray]
+    q_error_last: np.ndarray
+    diverged_at: int | None
+    outputs: str
+
+    @property
+    def link1_integral_error(self) -> np.ndarray:
+        """Fig. 6's curve: the integral of the position error of link 1, per trial."""
+        return self.integral_error[:, 0]
+
+
+def _increment(law: JointLaw, U: np.ndarray, e: np.ndarray) -> np.ndarray:
+    if isinstance(law, LearningFilter):
+        return law.apply(e, shift=1)[:, 0]
+    if isinstance(law, LearningOperator):
+        return (law.update(U[:, None], e) - U[:, None])[:, 0]
+    return np.asarray(law(U, e), dtype=float).reshape(-1)
+
+
+def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], laws: Sequence[JointLaw] | GaussNewtonILC,
+                 outputs: str, n_trials: int, divergence: float = 1e3,
+                 keep_paths: Sequence[int] = ()) -> ArmLearningHistory:
+    """Run ``n_trials`` trials of the arm with one learning law per joint (or one coupled law, e.g.
+    :class:`GaussNewtonILC`, whose ``update(U, e_q, e_w, trial)`` returns the next command).
+
+    ``outputs`` is ``"position"`` (each law sees its joint's angle error, ``(N, 1)``) or
+    ``"position_velocity"`` (angle and velocity errors, ``(N, 2)``). The learning stops at the
+    first trial whose integral error exceeds ``divergence`` times the first trial's (or whose
+    simulation leaves the finite numbers): ``diverged_at`` names it. ``keep_paths`` lists the trials
+    whose end-effector paths are kept, in order; the last finite trial's path is appended.
+    """
+    if outputs not in ("position", "position_velocity"):
+        raise ValueError(f"learn_on_arm: outputs must be 'position' or 'position_velocity'; got {outputs!r}")
+    coupled = hasattr(laws, "update") and not isinstance(laws, LearningOperator | LearningFilter)
+    if not coupled and len(laws) != 2:
+        raise DimensionError(f"learn_on_arm: needs one law per joint (2), or one coupled law; got {len(laws)}")
+    T, N = task.T, task.N
+    Kp, Kv = np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float)
+    U = Kp * task.q_d[:N] + Kv * task.w_d[:N]
+    x0 = np.concatenate([task.q_d[0], np.zeros(4)])
+    iae, sup, paths, Us = [], [], [], []
+    diverged = None
+    e_q = np.zeros((N, 2))
+    last_path: np.ndarray | None = None
+    for k in range(n_trials):
+        try:
+            trial = arm.simulate_trial(T, Kp, Kv, U, x0)
+            q, w = np.asarray(trial.q), np.asarray(trial.w)
+            finite = bool(np.all(np.isfinite(q)) and np.all(np.isfinite(w)))
+        except WorkbenchError:
+            finite = False
+        if not finite:
+            diverged = k
+            break
+        e_q = task.q_d[1:] - q[1:]
+        e_w = task.w_d[1:] - w[1:]
+        iae.append(T * np.abs(e_q).sum(axis=0))
+        sup.append(np.abs(e_q).max(axis=0))
+        last_path = np.asarray(trial.end_effector)
+        if k in keep_paths:
+            paths.append(last_path)
+        Us.append(U.copy())
+        if k > 0 and np.any(iae[-1] > divergence * iae[0]):
+            diverged = k
+            break
+        if coupled:
+            U = laws.update(U, e_q, e_w, trial)
+            continue
+        U = U.copy()
+        for j, law in enumerate(laws):
+            e = e_q[:, [j]] if outputs == "position" else np.column_stack([e_q[:, j], e_w[:, j]])
+            U[:, j] = U[:, j] + _increment(law, U[:, j], e)
+    if last_path is not None:
+        paths.append(last_path)
+    return ArmLearningHistory(
+        integral_error=np.array(iae), sup_error=np.array(sup), paths=paths, U=Us, q_error_last=e_q,
+        diverged_at=diverged, outputs=outputs,
+    )
+
+
+class GaussNewtonILC:
+    r"""Nonlinear norm-optimal ILC on the arm: Gauss-Newton on the trial map :math:`U \mapsto y`.
+
+    After each trial the arm is linearised along that trial with casadi's Jacobians of one servo
+    step, :math:`A_t = \partial x_{t+1} / \partial x_t`, :math:`B_t = \partial x_{t+1} / \partial U_t`
+    (one mapped call over the trial), and the next command is the NOILC step on that linear
+    time-varying model,
+
+    .. math:: \Delta U = \arg\min \|e_k - G_k \Delta U\|_Q^2 + \|\Delta U\|_R^2,
+
+    solved on the sparse state-space formulation by the banded KKT system
+    (:func:`~workbench.convex.lifted_programme` with ``time_varying``), so no ``N x N`` matrix is
+    formed. ``Q`` weighs the errors of ``(q1, q2, w1, w2)``; ``R`` the change of the two commands.
+    """
+
+    def __init__(self, arm, T: float, Kp, Kv, Q=(1.0, 1.0, 1e-4, 1e-4), R=1e-8) -> None:
+        import casadi as ca
+
+        self.arm, self.T = arm, float(T)
+        self.Kp, self.Kv = np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float)
+        self.Q = np.asarray(Q, dtype=float)
+        self.R = R
+        step = arm.servo_step(self.T, self.Kp, self.Kv)
+        x, u = ca.MX.sym("x", 6), ca.MX.sym("U", 2)
+        xn = step(x, u)
+        self._jac = ca.Function("step_jacobians", [x, u], [ca.jacobian(xn, x), ca.jacobian(xn, u)])
+        self._maps: dict[int, object] = {}
+
+    def jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(A_t, B_t)`` along a trial: states ``X`` ``(N + 1, 6)``, commands ``U`` ``(N, 2)``."""
+        N = U.shape[0]
+        if N not in self._maps:
+            self._maps[N] = self._jac.map(N)
+        A, B = self._maps[N](X[:N].T, U.T)
+        A = np.asarray(A).reshape(6, N, 6).transpose(1, 0, 2)  # casadi stacks the N blocks side by side
+        B = np.asarray(B).reshape(6, N, 2).transpose(1, 0, 2)
+        return A, B
+
+    def update(self, U: np.ndarray, e_q: np.ndarray, e_w: np.ndarray, trial) -> np.ndarray:
+        """The next command ``U_{k+1}`` from the last trial (its states and errors)."""
+        from ..convex import BandedKKT, block_weights, lifted_programme
+        from ..lifted import lift, vec
+        from ..plants import Plant
+
+        N = U.shape[0]
+        A, B = self.jacobians(np.asarray(trial.x), U)
+        C = np.hstack([np.eye(4), np.zeros((4, 2))])
+        lifted = lift(Plant.from_ss(A[0], B[0], C, dt=self.T), N)
+        if lifted.r != 1:
+            raise WorkbenchError(f"GaussNewtonILC: the linearised servo has relative degree {lifted.r}, expected 1")
+        Qb = block_weights("GaussNewtonILC", "Q", self.Q, N, 4, definite=False)
+        Rb = block_weights("GaussNewtonILC", "R", self.R, N, 2, definite=True)
+        qp = lifted_programme(lifted, Qb, Rb, None, "sparse", lambda Y, E: [], time_varying=(A, B))
+        e = np.column_stack([e_q, e_w])
+        sol = BandedKKT(qp).solve(vec(U), vec(e))
+        self.certificate_ = sol.certificate
+        return U + qp.input_of(sol.z).reshape(N, 2)
