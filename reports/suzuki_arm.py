@@ -97,7 +97,7 @@ def main(out_root: Path = OUT_DIR, problem: str | Path = PROBLEM, fast: bool = F
         Ts, n_trials = [t for t in Ts if t >= 0.012], 6
     tr = prob.get("trajectory")
     n_cfg = int(prob.get("learning.config_samples"))
-    runs, crit_rows, paths = [], [], {}
+    runs, crit_rows, paths, errors = [], [], {}, {}
     fig_a, ax_a = plt.subplots(figsize=(7, 4), layout="constrained")
     fig_b, ax_b = plt.subplots(figsize=(7, 4), layout="constrained")
     fig_c, ax_c = plt.subplots(figsize=(7, 4), layout="constrained")
@@ -139,6 +139,7 @@ def main(out_root: Path = OUT_DIR, problem: str | Path = PROBLEM, fast: bool = F
                                ms=3, label=label)
             if key == "position_velocity":
                 paths[T] = (task.p_d, hist.paths[0], hist.paths[-1])
+                errors[T] = (task.t[1:], hist.q_error_last)
             crit_rows.append([f"{T * 1e3:g} ms", key,
                               "-" if crit[key][0] is None else f"{crit[key][0]:.4g} / {crit[key][1]:.4g}",
                               hist.link1_integral_error[0], hist.link1_integral_error[-1],
@@ -162,6 +163,16 @@ def main(out_root: Path = OUT_DIR, problem: str | Path = PROBLEM, fast: bool = F
         ax.set(title=f"T = {T * 1e3:g} ms", xlabel="x (m)", ylabel="y (m)", aspect="equal")
         ax.legend(fontsize=7)
     rep.figure("paths", fig, "End-effector paths, position + velocity learning: first and last trial")
+    fig, axs = plt.subplots(2, 1, figsize=(7, 5), layout="constrained", sharex=True)
+    for T, (t, e) in errors.items():
+        for j in range(2):
+            axs[j].plot(t, e[:, j] * 1e3, label=f"T = {T * 1e3:g} ms")
+    for j in range(2):
+        axs[j].set(ylabel=f"joint {j + 1} error (mrad)")
+        axs[j].legend(fontsize=7)
+    axs[1].set(xlabel="t (s)")
+    axs[0].set(title="Joint angle errors of the last trial, position + velocity learning")
+    rep.figure("joint_errors", fig, "Joint angle errors of the last trial (position + velocity learning)")
     rep.numbers["runs"] = runs
     rep.numbers["timing"] = timing
     rep.section(
