@@ -112,6 +112,157 @@ def _numbers(value: Any) -> Iterator[float]:
             yield from _numbers(v)
 
 
+
+# ---------------------------------------------------------------------------- the schema
+def _is_num(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _pos(x: Any) -> bool:
+    return _is_num(x) and x > 0
+
+
+def _posint(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool) and x > 0
+
+
+def _numlist(x: Any) -> bool:
+    return isinstance(x, list) and len(x) > 0 and all(_is_num(v) or _numlist(v) for v in x)
+
+
+def _matrix(x: Any) -> bool:
+    return isinstance(x, list) and len(x) > 0 and all(isinstance(r, list) and r and all(_is_num(v) for v in r) for r in x)
+
+
+def _strlist(x: Any) -> bool:
+    return isinstance(x, list) and all(isinstance(v, str) for v in x)
+
+
+def _pos_or_list(x: Any) -> bool:
+    return _pos(x) or (isinstance(x, list) and len(x) > 0 and all(_pos(v) for v in x))
+
+
+def _bounds(x: Any) -> bool:
+    return isinstance(x, list) and len(x) == 2 and all(_is_num(v) for v in x) and x[0] <= x[1]
+
+
+def _weight(x: Any) -> bool:
+    return (_is_num(x) and x >= 0) or _numlist(x)
+
+
+#: field -> (check, what is expected) for the standard tables; other tables must be declared in
+#: ``[problem] extensions`` (study-specific constants, checked only for finite numbers and sources).
+_Check = tuple[Any, str]
+TABLES: dict[str, dict[str, _Check]] = {
+    "problem": {"name": (lambda x: isinstance(x, str) and bool(x), "a non-empty string"),
+                "title": (lambda x: isinstance(x, str), "a string"), "paper": (lambda x: isinstance(x, str), "a string"),
+                "report": (lambda x: isinstance(x, str), "a report module name"),
+                "extensions": (_strlist, "a list of table names")},
+    "plant": {"A": (_matrix, "a matrix (list of rows)"), "B": (_matrix, "a matrix"), "C": (_matrix, "a matrix"),
+              "D": (_matrix, "a matrix"), "num": (_numlist, "a list of coefficients"),
+              "den": (_numlist, "a list of coefficients"), "dt": (_pos, "a positive number (s)")},
+    "sampling": {"T": (_pos_or_list, "a positive number or a list of them (s)"),
+                 "sweep": (lambda x: isinstance(x, list) and len(x) == 3 and all(_pos(v) for v in x),
+                           "[start, stop, points]")},
+    "trial": {"duration": (_pos, "a positive number (s)"), "N": (_posint, "a positive integer"),
+              "n_trials": (_posint, "a positive integer"), "grid": (_pos, "a positive number (s)")},
+    "reference": {"kind": (lambda x: x in ("polynomial", "sinusoid", "step"), "'polynomial', 'sinusoid' or 'step'"),
+                  "coefficients": (_numlist, "a list of coefficients, highest power first"),
+                  "amplitude": (_is_num, "a number"), "frequency": (_pos, "a positive number (Hz)"),
+                  "phase": (_is_num, "a number (rad)"), "value": (_is_num, "a number")},
+}
+
+_COMMON_DESIGN = {"name": (lambda x: isinstance(x, str) and bool(x), "a non-empty string"),
+                  "kind": (lambda x: isinstance(x, str), "a design kind")}
+#: kind -> its parameters (see problems/README.md)
+DESIGNS: dict[str, dict[str, _Check]] = {
+    "PType": {"p": (_is_num, "a number")},
+    "DType": {"d": (_is_num, "a number")},
+    "PDType": {"p": (_is_num, "a number"), "d": (_is_num, "a number")},
+    "KimBien": {"gamma": (_is_num, "a number"), "lam": (_is_num, "a number"), "phi": (_is_num, "a number"),
+                "theta": (_is_num, "a number"),
+                "time": (lambda x: x in ("discrete", "continuous"), "'discrete' or 'continuous'")},
+    "NormOptimal": {"Q": (_weight, "a weight >= 0 or a list"), "R": (_weight, "a weight > 0 or a list"),
+                    "bounds": (_bounds, "[lower, upper]"), "rate_bounds": (_bounds, "[lower, upper]")},
+    "ModelInverse": {"rho": (lambda x: _is_num(x) and x >= 0, "a number >= 0"), "gain": (_pos, "a positive number")},
+    "OptimalFilter": {"n_causal": (lambda x: isinstance(x, int) and x >= 0, "an integer >= 0"),
+                      "n_noncausal": (lambda x: isinstance(x, int) and x >= 0, "an integer >= 0"),
+                      "n_grid": (_posint, "a positive integer")},
+    "Filter": {"num": (_numlist, "a list of coefficients in z"), "den": (_numlist, "a list of coefficients in z")},
+}
+_REQUIRED_DESIGN = {"PType": {"p"}, "DType": {"d"}, "PDType": {"p", "d"}, "KimBien": {"gamma", "lam", "phi", "theta"},
+                    "Filter": {"num", "den"}, "OptimalFilter": {"n_causal", "n_noncausal"}}
+
+
+def _describe(x: Any) -> str:
+    return f"{x!r} ({type(x).__name__})"
+
+
+def validate_schema(path: Path, data: Mapping[str, Any]) -> None:
+    """Check every field of the standard tables, the designs and the declared extensions.
+
+    Raises ``ProblemError`` naming the file, the field, what was expected and what was found.
+    """
+    ext = data.get("problem", {}).get("extensions", [])
+    if not _strlist(ext):
+        raise ProblemError(f"{path}: [problem] extensions must be a list of table names; found {_describe(ext)}")
+    known = set(TABLES) | {"design", "expected", "sources"} | set(ext)
+    for table, body in data.items():
+        if table not in known:
+            raise ProblemError(
+                f"{path}: unknown table [{table}]; the standard tables are {sorted(TABLES | {'design': 0})}, plus"
+                f" [expected] and [sources]; declare study-specific tables in [problem] extensions"
+            )
+        if table in TABLES:
+            if not isinstance(body, Mapping):
+                raise ProblemError(f"{path}: [{table}] must be a table; found {_describe(body)}")
+            for key, value in body.items():
+                if key not in TABLES[table]:
+                    raise ProblemError(f"{path}: unknown key {table}.{key}; expected one of {sorted(TABLES[table])}")
+                check, what = TABLES[table][key]
+                if not check(value):
+                    raise ProblemError(f"{path}: {table}.{key} must be {what}; found {_describe(value)}")
+    plant = data.get("plant")
+    if plant is not None and not ({"A", "B", "C"} <= set(plant) or {"num", "den"} <= set(plant)):
+        raise ProblemError(f"{path}: [plant] needs A, B, C (state space) or num, den (transfer function);"
+                           f" found keys {sorted(plant)}")
+    designs = data.get("design", [])
+    if not isinstance(designs, list) or not all(isinstance(d, Mapping) for d in designs):
+        raise ProblemError(f"{path}: design must be an array of tables ([[design]]); found {_describe(designs)}")
+    names = set()
+    for i, d in enumerate(designs):
+        where = f"design[{i}]" + (f" {d.get('name')!r}" if isinstance(d.get("name"), str) else "")
+        for key in ("name", "kind"):
+            if key not in d:
+                raise ProblemError(f"{path}: {where} is missing {key!r}")
+        kind = d["kind"]
+        if kind not in DESIGNS:
+            raise ProblemError(f"{path}: {where}: unknown kind {kind!r}; expected one of {sorted(DESIGNS)}")
+        if d["name"] in names:
+            raise ProblemError(f"{path}: {where}: the name {d['name']!r} is used twice")
+        names.add(d["name"])
+        spec = {**_COMMON_DESIGN, **DESIGNS[kind]}
+        for key, value in d.items():
+            if key not in spec:
+                raise ProblemError(f"{path}: {where}: unknown key {key!r} for a {kind}; expected one of {sorted(spec)}")
+            check, what = spec[key]
+            if not check(value):
+                raise ProblemError(f"{path}: {where}.{key} must be {what}; found {_describe(value)}")
+        missing = _REQUIRED_DESIGN.get(kind, set()) - set(d)
+        if missing:
+            raise ProblemError(f"{path}: {where}: a {kind} needs {sorted(missing)}")
+    if designs:
+        for table in ("plant", "trial", "reference"):
+            if table not in data:
+                raise ProblemError(f"{path}: a problem with [[design]] entries needs a [{table}] table")
+        if not ("duration" in data["trial"] or "N" in data["trial"]):
+            raise ProblemError(f"{path}: [trial] needs duration (s) or N (samples)")
+        if "dt" not in data["plant"] and "T" not in data.get("sampling", {}):
+            raise ProblemError(f"{path}: a continuous [plant] needs [sampling] T (or give the plant's dt)")
+        if data["reference"].get("kind") is None:
+            raise ProblemError(f"{path}: [reference] needs kind")
+
+
 def known_problems() -> list[str]:
     """Names of the problem files shipped in ``problems/``."""
     return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml"))
@@ -131,6 +282,7 @@ def load_problem(name_or_path: str | Path) -> Problem:
     for table in ("problem", "sources"):
         if not isinstance(data.get(table), Mapping):
             raise ProblemError(f"{p}: missing table [{table}]")
+    validate_schema(p, data)
     name = data["problem"].get("name")
     if not isinstance(name, str) or not name:
         raise ProblemError(f"{p}: [problem] name must be a non-empty string; got {name!r}")
