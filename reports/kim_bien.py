@@ -364,3 +364,18 @@ that no engineer would accept as a bound on the real error.
 
 if __name__ == "__main__":
     print(main())
+
+
+def check(problem=None) -> list[dict]:
+    """``workbench check kim_bien``: Theorem 1's conditions and the lifted criteria of the Fig. 1 law
+    (and of the same law without the two-trial term)."""
+    prob, plant_c, _, lifted, _ = setup(problem if problem is not None else load_problem(PROBLEM))
+    g = prob.get("operator")
+    rows = []
+    for name, phi, theta in (("Kim-Bien, Fig. 1 gains", g["phi"], g["theta"]), ("PD-type only (Phi = 0)", 0.0, 0.0)):
+        cond = wb.kim_bien_conditions(plant_c, g["gamma"], g["lam"], phi, theta, float(prob.get("trial.duration")))
+        lc = wb.lifted_criteria(lifted.G, *law(prob, phi=phi, theta=theta).design(lifted).lifted_matrices())
+        rows.append({"design": name, "rho": cond.rho, "h0": cond.h0, "h1": cond.h1, "conditions_hold": cond.satisfied,
+                     "spectral_radius": lc.spectral_radius, "induced_norm": lc.induced_norm,
+                     "converges": bool(lc.spectral_radius < 1)})
+    return rows

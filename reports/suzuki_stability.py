@@ -252,3 +252,18 @@ Coefficients (highest power of z first) and the zeros of `a(z)`:
 
 if __name__ == "__main__":
     print(main())
+
+
+def check(problem=None) -> list[dict]:
+    """``workbench check suzuki_joint``: the criterion of eq. (21) (position) and eq. (28) (position +
+    velocity pseudo-inverse), designed on G' and evaluated on the true joint, at every period."""
+    prob = problem if problem is not None else load_problem(PROBLEM)
+    rows = []
+    for T in (float(t) for t in prob.get("sampling.T")):
+        G, Gm, _, _ = joint_models(prob, T)
+        for name, plant, H in (("position, eq. (21)", G.output(0), position_operator(Gm)),
+                               ("position + velocity, eq. (28)", G, pseudo_inverse_operator(Gm).filter)):
+            c = wb.learning_criterion(plant, H)
+            rows.append({"design": name, "T": T, "criterion": c.value, "frequency": c.frequency,
+                         "converges": bool(c.satisfied)})
+    return rows

@@ -1,0 +1,119 @@
+"""The command line, in process (``workbench.cli.main``) and as ``python -m workbench``: outputs
+checked against independent computations, exit codes as documented."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+from tests.unit.test_problems_schema import GOOD
+from workbench.cli import EXIT_FAILED, EXIT_INPUT, EXIT_OK, main
+
+SMALL = GOOD.replace('[[design]]\nname = "P"\nkind = "PType"\np = 5.0\n', '''[[design]]
+name = "P"
+kind = "PType"
+p = 5.0
+
+[[design]]
+name = "NOILC"
+kind = "NormOptimal"
+Q = 1.0
+R = 1e-6
+''')
+
+
+@pytest.fixture
+def small(tmp_path):
+    p = tmp_path / "small.toml"
+    p.write_text(SMALL)
+    return p
+
+
+def run(capsys, *argv):
+    rc = main(list(argv))
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_list_names_problems_and_reports(capsys):
+    rc, out, _ = run(capsys, "list")
+    assert rc == EXIT_OK
+    for name in ("kim_bien", "suzuki_joint", "example_servo", "suzuki_stability", "noilc", "suzuki_arm"):
+        assert name in out
+
+
+def test_check_json_against_an_independent_criterion(capsys, small):
+    rc, out, _ = run(capsys, "check", str(small), "--json")
+    assert rc == EXIT_OK
+    rows = {r["design"]: r for r in json.loads(out)["rows"]}
+    # P-type: H(z) = p z (one lead), G = ZOH sample of 20 / (s^2 + 12 s + 20) at 10 ms
+    num, den, _ = sig.cont2discrete(([20.0], [1.0, 12.0, 20.0]), 0.01, method="zoh")
+    w = np.linspace(0, np.pi / 0.01, 200001)
+    z = np.exp(1j * w * 0.01)
+    G = np.polyval(num.ravel(), z) / np.polyval(den, z)
+    ref = np.max(np.abs(1 - 5.0 * z * G))
+    np.testing.assert_allclose(rows["P"]["criterion"], ref, rtol=1e-6)
+    assert rows["NOILC"]["converges"] is True and rows["NOILC"]["induced_norm"] < 1
+
+
+def test_check_exit_codes(capsys, small, tmp_path):
+    rc, _, err = run(capsys, "check", "no_such_problem")
+    assert rc == EXIT_INPUT and "known problems" in err and "kim_bien" in err
+    bad = tmp_path / "expect.toml"
+    bad.write_text(SMALL.replace("[sources]", '[expected]\n"P.converges" = { value = 1.0, tol = 0.0, source = "wish" }\n\n'
+                                 "[sources]"))
+    rc, _, err = run(capsys, "check", str(bad))
+    p_row = json.loads(run(capsys, "check", str(small), "--json")[1])["rows"][0]
+    assert (rc == EXIT_FAILED and "P.converges" in err) == (not p_row["converges"])
+    rc, _, err = run(capsys, "check", str(small), "--strict")
+    assert rc == (EXIT_FAILED if not p_row["converges"] else EXIT_OK)
+
+
+def test_run_json_first_trial_is_the_reference(capsys, small):
+    rc, out, _ = run(capsys, "run", str(small), "--trials", "3", "--json", "--design", "NOILC")
+    assert rc == EXIT_OK
+    r = json.loads(out)["runs"][0]
+    assert len(r["sup_error"]) == 3 and r["N"] == 100
+    t = (np.arange(100) + 1) * 0.01  # outputs paired with the inputs (relative degree 1)
+    np.testing.assert_allclose(r["sup_error"][0], np.max(np.abs(t)), rtol=1e-12)  # y_d = t, u_1 = 0
+    assert r["sup_error"][2] < r["sup_error"][1] < r["sup_error"][0]
+
+
+def test_sweep_writes_table_and_heat_map(capsys, small, tmp_path):
+    out_dir = tmp_path / "sw"
+    rc, out, err = run(capsys, "sweep", str(small), "--grid", "design.P.p=1,5", "--grid", "design.NOILC.R=1e-6,1e-4",
+                       "--trials", "3", "--workers", "1", "--out", str(out_dir), "--quiet")
+    assert rc == EXIT_OK, err
+    data = json.loads((out_dir / "sweep.json").read_text())
+    assert len(data["rows"]) == 4 * 2
+    assert (out_dir / "sweep.csv").read_text().count("\n") == 1 + 8
+    assert (out_dir / "heatmap.png").exists()
+    # the P-type criterion scales with p as |1 - p z G|: p = 1 below p = 5 at high frequency
+    crit = {r["design.P.p"]: r["criterion"] for r in data["rows"] if r["design"] == "P"}
+    assert crit[1.0] < crit[5.0]
+    rc, _, err = run(capsys, "sweep", str(small), "--grid", "design.P.q=1,2")
+    assert rc == EXIT_INPUT and "not a numeric field" in err
+    rc, _, err = run(capsys, "sweep", str(small), "--grid", "trial.duration")
+    assert rc == EXIT_INPUT and "field=v1,v2" in err
+
+
+def test_report_builds_the_generic_report_and_the_index(capsys, tmp_path):
+    rc, out, err = run(capsys, "report", "example_servo", "--out", str(tmp_path))
+    assert rc == EXIT_OK, err
+    assert (tmp_path / "example_servo" / "report.md").exists() and (tmp_path / "index.html").exists()
+    rc, _, err = run(capsys, "report", "nonsense")
+    assert rc == EXIT_INPUT and "unknown report" in err
+
+
+def test_python_dash_m_workbench():
+    res = subprocess.run([sys.executable, "-m", "workbench", "check", "suzuki_joint", "--json"], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(res.stdout)["rows"]
+    crit = {(r["design"], r["T"]): r["criterion"] for r in rows}
+    np.testing.assert_allclose(crit[("position, eq. (21)", 0.002)], 2.3073, rtol=1e-4)  # the suzuki report's value
