@@ -183,28 +183,20 @@ def cmd_report(args) -> int:
             print(f"workbench report: unknown report {n!r}; reports: {', '.join(mod.REPORTS)};"
                   f" problems: {', '.join(known_problems())}", file=sys.stderr)
             return EXIT_INPUT
-    if args.all:
-        generic += [p for p in known_problems() if load_problem(p).get("design", [])]
+    from .reporting import OUT_DIR, write_index
+
     kwargs = {} if out_root is None else {"out_root": out_root}
+    if args.all:
+        mod.main(None, **kwargs)  # every study report, the generic ones, and the index
+        return EXIT_OK
     if studies:
         mod.main(studies, **kwargs)
     if generic:
-        from importlib import import_module
-
-        gen = import_module("reports.problem")
+        gen = importlib.import_module("reports.problem")
         for g in generic:
             print(f"report {g}: {gen.main(problem=g, **kwargs)}")
-    if hasattr(mod, "write_index") or _has_index():
-        from .reporting import OUT_DIR, write_index
-
         print(f"index: {write_index(out_root or OUT_DIR)}")
     return EXIT_OK
-
-
-def _has_index() -> bool:
-    from . import reporting
-
-    return hasattr(reporting, "write_index")
 
 
 # ---------------------------------------------------------------------------- sweep
