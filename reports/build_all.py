@@ -11,7 +11,7 @@ from workbench.problems import known_problems, load_problem
 from workbench.reporting import OUT_DIR, write_index
 
 #: The report modules, in the order they are built.
-REPORTS = ["kim_bien", "suzuki_stability", "noilc", "suzuki_arm"]
+REPORTS = ["kim_bien", "suzuki_stability", "noilc", "suzuki_arm", "wang_chen"]
 
 
 def generic_problems() -> list[str]:

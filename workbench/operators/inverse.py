@@ -137,7 +137,17 @@ class ModelInverse(LearningOperator):
                 f"{owner}: the model's relative degree {model.relative_degree} differs from the plant's {lifted.r};"
                 " the lifted error would be paired with the wrong input samples"
             )
-        ml = lifted if model is lifted.plant else lift(model, lifted.N, lifted.x0)
+        if model is lifted.plant:
+            ml = lifted
+        elif not np.any(lifted.x0):
+            ml = lift(model, lifted.N)  # the model's own state, at rest like the plant's
+        elif model.nx == lifted.plant.nx:
+            ml = lift(model, lifted.N, lifted.x0)
+        else:
+            raise DimensionError(
+                f"{owner}: the trial starts from x0 != 0 but the model has {model.nx} states, the plant"
+                f" {lifted.plant.nx}: the model's initial state is unknown"
+            )
         exact = self.rho == 0.0 and not self.constrained
         if exact and lifted.nu != lifted.ny:
             raise DimensionError(
