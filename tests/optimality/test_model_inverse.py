@@ -148,3 +148,20 @@ def test_mixed_relative_degrees_refuse_the_exact_inverse():
         ModelInverse().design(lift(p, 10))
     op = ModelInverse(rho=1e-3).design(lift(p, 10))
     assert np.all(np.isfinite(op.update(np.zeros((10, 2)), np.ones((10, 2)))))
+
+
+def test_stable_inverse_law_is_dead_beat_on_a_minimum_phase_model_and_bounded_on_nmp():
+    from workbench.operators import StableInverseLaw
+
+    N = 60
+    lifted = lift(MP, N)
+    ref = np.sin(np.linspace(0, 2 * np.pi, N))[:, None] ** 2
+    op = StableInverseLaw().design(lifted)
+    u1 = op.update(np.zeros((N, 1)), ref - lifted.response(np.zeros((N, 1))))
+    assert np.abs(ref - lifted.response(u1)).max() < 1e-10 and op.dropped_ == 0.0
+    # equals the exact lifted inverse there (minimum phase: nothing to pre-actuate)
+    np.testing.assert_allclose(op.lifted_matrices()[0], np.linalg.inv(lifted.G), atol=1e-9)
+    # nonminimum phase: bounded (the exact lifted inverse has condition ~1e16 here), pre-actuation dropped
+    L = lift(NMP, N)
+    u = StableInverseLaw().design(L).update(np.zeros((N, 1)), ref)
+    assert np.abs(u).max() < 1e3

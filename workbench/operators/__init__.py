@@ -12,11 +12,11 @@ from .bezout import (
     pseudo_inverse_operator,
 )
 from .higher_order import KimBien
-from .inverse import ModelInverse
+from .inverse import ModelInverse, StableInverseLaw
 from .norm_optimal import NormOptimal
 from .optimal_filter import OptimalFilter
 
 __all__ = [
     "Arimoto", "DType", "KimBien", "LearningOperator", "ModelInverse", "NormOptimal", "PDType", "PType", "PositionVelocityDesign",
-    "OptimalFilter", "bezout_operator", "optimal_bezout_operator", "pseudo_inverse_operator",
+    "OptimalFilter", "StableInverseLaw", "bezout_operator", "optimal_bezout_operator", "pseudo_inverse_operator",
 ]

@@ -223,3 +223,58 @@ class ModelInverse(LearningOperator):
         eye = np.eye(G.shape[0])
         inv = sla.solve_triangular(G, eye, lower=True) if self._lu is None else sla.lu_solve(self._lu, eye)
         return self.gain * inv, None
+
+
+class StableInverseLaw(LearningOperator):
+    r"""Stable inversion as a learning law for a sampled plant (Wang and Chen's eq. (19) in discrete time):
+
+    .. math:: u_{k+1} = u_k + \gamma\, \hat H e_k,
+
+    with :math:`\hat H e` the bounded inverse of the model
+    (:func:`workbench.inversion.stable_inverse_discrete`: zeros inside the unit circle forward, those
+    outside backward). The inverse of a nonminimum-phase model needs input *before* the error it
+    corrects (pre-actuation); within a trial that starts at sample 0 the part before 0 is lost, so
+    on a nonminimum-phase model this law converges to a floor unless the trial is started early (the
+    report ``wang_chen`` measures it), whereas the exact lifted inverse (:class:`ModelInverse`)
+    diverges numerically. The pre-actuation dropped at the last update is ``dropped_``.
+    """
+
+    def __init__(self, model: Plant | None = None, gain: float = 1.0) -> None:
+        owner = type(self).__name__
+        if model is not None and not isinstance(model, Plant):
+            raise TypeError(f"{owner}: model must be a Plant; got {type(model).__name__}")
+        self.model = model
+        self.gain = float(as_real_array(owner, "gain", gain, ndim=0))
+        if self.gain <= 0:
+            raise ValueError(f"{owner}: gain must be > 0; got {gain}")
+
+    def design(self, lifted: LiftedSystem) -> StableInverseLaw:
+        owner = f"{type(self).__name__}.design"
+        model = lifted.plant if self.model is None else self.model
+        if lifted.nu != 1 or lifted.ny != 1 or model.nu != 1 or model.ny != 1:
+            raise DimensionError(f"{owner}: one input and one output only")
+        if model.dt != lifted.plant.dt or model.relative_degree != lifted.r:
+            raise DimensionError(f"{owner}: the model must share the trial's sampling period and relative degree")
+        self._model = model
+        self.lifted_ = lifted
+        return self
+
+    def update(self, u, e, history=None) -> np.ndarray:
+        from ..inversion import stable_inverse_discrete
+
+        lifted = self._check_designed("update")
+        name = type(self).__name__ + ".update"
+        u = as_trial_signal(name, "u", u, lifted.N, 1)
+        e = as_trial_signal(name, "e", e, lifted.N, 1)
+        res = stable_inverse_discrete(self._model, e[:, 0])
+        i0 = int(round(-res.t[0] / lifted.dt))  # samples of pre-actuation
+        du = res.u[i0:i0 + lifted.N]
+        self.dropped_ = float(np.max(np.abs(res.u[:i0]))) if i0 else 0.0
+        return u + self.gain * du[:, None]
+
+    def lifted_matrices(self) -> tuple[np.ndarray, None]:
+        """The update is linear in ``e``: its matrix, column by column (``N`` inverses)."""
+        lifted = self._check_designed("lifted_matrices")
+        N = lifted.N
+        cols = [self.update(np.zeros((N, 1)), np.eye(N)[:, [j]])[:, 0] for j in range(N)]
+        return np.column_stack(cols), None
