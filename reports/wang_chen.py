@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 
 import workbench as wb  # noqa: E402
 from workbench.identification import estimate_markov  # noqa: E402
+from workbench.operators import StableInverseLaw  # noqa: E402
 from workbench.problems import load_problem  # noqa: E402
 from workbench.reporting import OUT_DIR, Report, markdown_table  # noqa: E402
 from workbench.simulation.adaptive import AdaptiveSettings, adaptive_learning, chain_plant  # noqa: E402
@@ -86,7 +87,9 @@ def lifted_comparison(prob, pre: float, T_s: float = 0.05, n_trials: int = 10) -
     ref_ext = np.vstack([np.zeros((n_pre, 1)), ref])
     hist = wb.run_trials(lifted_ext, wb.NormOptimal(Q=1.0, R=1e-6), ref_ext, n_trials)
     out["NOILC, trial started early"] = {"e_inf": np.abs(hist.e[:, n_pre:, 0]).max(axis=1).tolist(), "pre": pre}
-    for name, op in (("NOILC", wb.NormOptimal(Q=1.0, R=1e-6)), ("lifted inverse", wb.ModelInverse(model=model))):
+    laws = (("NOILC", wb.NormOptimal(Q=1.0, R=1e-6)), ("lifted inverse", wb.ModelInverse(model=model)),
+            ("sampled stable inverse, pre-actuation dropped", StableInverseLaw(model=cl)))
+    for name, op in laws:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", wb.WorkbenchWarning)
             try:
@@ -114,7 +117,8 @@ def main(out_root: Path = OUT_DIR) -> Path:
             k = r.k - 1
             printed = [table[f"a{i}"][k] for i in range(n)] + [table[f"C{i}"][k] for i in range(n)] + [table["e_inf"][k]]
             got = list(r.a_hat) + list(r.c_hat) + [r.e_inf]
-            rows.append([r.k] + [f"{g:.4f} ({p:.4f})" for g, p in zip(got, printed, strict=True)])
+            rows.append([r.k] + [f"{g:.4f} ({p:.4f})" for g, p in zip(got[:-1], printed[:-1], strict=True)]
+                        + [f"{got[-1]:.3g} ({printed[-1]:.4f})"])
         rep.numbers[name] = {"trials": [{"k": r.k, "e_inf": r.e_inf, "a_hat": r.a_hat, "c_hat": r.c_hat} for r in recs],
                              "T": res["T"], "lifted_comparison": lifted_comparison(prob, res["pre"]),
                              "inversion_notes": res["notes"]}
@@ -149,9 +153,9 @@ Ours (printed in parentheses):
             + f"""
 
 Beyond the paper, the same plant in a stabilising state-feedback loop (poles at -1, -1.5, ... assumed),
-sampled at {lc['T_s']:g} s (largest sampled zero {lc['largest_zero']:.3f}: nonminimum phase), {len(lrows[0]) and 10}
-trials from the Markov parameters identified from one random trial (relative error
-{lc['markov_relative_error']:.1e}):
+sampled at {lc['T_s']:g} s (largest sampled zero {lc['largest_zero']:.3f}: nonminimum phase), 10
+trials; NOILC and the lifted inverse use the Markov parameters identified from one random trial
+(relative error {lc['markov_relative_error']:.1e}), the sampled stable inverse the loop's model:
 
 """
             + markdown_table(["law", "||e_1||_inf", "||e_2||_inf", "last", "diverged"], lrows)
@@ -161,7 +165,9 @@ NOILC over `[0, T]` stops at a floor: with the nonminimum-phase zero the error d
 input before `t = 0` are out of reach of a trial that starts at 0. Started `pre` seconds early (the
 stable inverse's pre-actuation interval, the reference zero there), the same law converges to
 rounding. The exact lifted inverse of the identified model is numerically meaningless (condition
-number in `numbers.json`, e.g. 1e180) and diverges: the reason for stable inversion.
+number in `numbers.json`, e.g. 1e180) and diverges: the reason for stable inversion. The sampled
+stable inverse stays bounded, but within a trial that starts at 0 it loses its pre-actuation and
+stops at a floor like NOILC's.
 """,
         )
     rep.section("Differences from the paper", DIFFERENCES)
