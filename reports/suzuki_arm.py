@@ -61,7 +61,8 @@ def _findings(runs: list[dict], arm: TwoLinkArm) -> str:
         r = by[(T, "position")]
         e = np.asarray(r["link1_integral_error"])
         k = int(np.argmin(e))
-        state = (f"diverged: stopped at trial {r['diverged_at'] + 1} (an error above 1000x its first trial)"
+        state = (f"diverged: stopped at trial {r['diverged_at'] + 1} (an error above 1000x its first trial, or a"
+                 " simulation that left the finite numbers)"
                  if r["diverged_at"] is not None else f"last trial {e[-1]:.3g} = {e[-1] / e[k]:.3g} x its minimum")
         lines.append(f"- Position learning, T = {T * 1e3:g} ms (criterion {max(r['criterion']):.3g}): link-1 error "
                      f"{e[0]:.3g} -> minimum {e[k]:.3g} at trial {k + 1}, then grows; {state}.")

@@ -5,8 +5,9 @@ Exit codes, for scripts:
 * 0 - done (for ``check``: every ``[expected]`` value met);
 * 1 - ``check`` ran but an ``[expected]`` value is not met (or, with ``--strict``, a design does not
   meet its convergence criteria);
-* 2 - bad input: an unknown problem or report, a malformed problem file, bad arguments;
-* 3 - a numerical failure (a solver that did not return an optimum, an unstable model, ...).
+* 2 - bad input: an unknown problem or report, a malformed problem file (an unstable sampled plant
+  included: the criteria need a stable one), bad arguments;
+* 3 - a numerical failure raised by the computation (a solver that did not return an optimum, ...).
 
 Progress bars go to stderr, only when it is a terminal, and never with ``--quiet``.
 """
@@ -83,11 +84,13 @@ def cmd_list(args) -> int:
 
 # ---------------------------------------------------------------------------- check
 def _expected_failures(problem: Problem, rows: list[dict]) -> list[str]:
-    """``[expected] "design.field" = {value, tol}`` against the rows (every period)."""
+    """``[expected] "design.field" = {value, tol}`` against the rows (every period); a key without a
+    design (a study problem's ``rho``) is the field of the first row that has it (the study's main design)."""
     bad = []
     for key, exp in problem.expected.items():
         design, _, field = key.rpartition(".")
-        hits = [r for r in rows if r.get("design") == design and field in r]
+        hits = [r for r in rows if r.get("design") == design and field in r] if design else \
+            [r for r in rows if field in r][:1]
         if not hits:
             bad.append(f"{key}: no such design/field in the check")
             continue
@@ -125,7 +128,7 @@ def check_rows(problem: Problem) -> list[dict]:
 def cmd_check(args) -> int:
     problem = load_problem(args.problem)
     rows = check_rows(problem)
-    bad = _expected_failures(problem, rows) if problem.get("design", []) else []
+    bad = _expected_failures(problem, rows)
     if args.json:
         print(json.dumps({"problem": problem.name, "rows": rows, "expected_failures": bad}, default=float, indent=2))
     else:
@@ -142,9 +145,11 @@ def cmd_check(args) -> int:
 
 # ---------------------------------------------------------------------------- run
 def cmd_run(args) -> int:
-    from .designs import design_cases, run_case
+    from .designs import design_cases, run_case, sampling_periods
 
     problem = load_problem(args.problem)
+    if args.T is not None and not any(abs(args.T - T) <= 1e-12 * T for T in sampling_periods(problem)):
+        raise ProblemError(f"{problem.path}: --T {args.T} is not one of the problem's periods {sampling_periods(problem)}")
     n = args.trials or int(problem.get("trial.n_trials", 10))
     out = []
     for case in design_cases(problem, T=args.T, design=args.design):
@@ -243,12 +248,21 @@ def sweep_point(task: tuple[str, dict[str, float], int]) -> list[dict]:
     from .designs import check_case, design_cases, run_case
 
     path, overrides, n_trials = task
-    problem = with_overrides(load_problem(path), overrides)
     rows = []
-    for case in design_cases(problem):
-        row = {**overrides, **check_case(case)}
+    try:
+        problem = with_overrides(load_problem(path), overrides)
+        n = n_trials or int(problem.get("trial.n_trials", 10))  # an overridden n_trials counts
+        cases = design_cases(problem)
+    except WorkbenchError as exc:  # one bad point must not lose the others
+        return [{**overrides, "design": None, "point_error": str(exc)}]
+    for case in cases:
         try:
-            h = run_case(case, n_trials)
+            row = {**overrides, **check_case(case)}
+        except WorkbenchError as exc:
+            rows.append({**overrides, "design": case.name, "T": case.T, "point_error": str(exc)})
+            continue
+        try:
+            h = run_case(case, n)
             row["final_sup_error"] = float(h.sup_error[-1])
             row["diverged_at"] = h.diverged_at
         except WorkbenchError as exc:
@@ -269,8 +283,7 @@ def cmd_sweep(args) -> int:
     fields = list(grid)
     with_overrides(problem, {f: v[0] for f, v in grid.items()})  # fail fast on a bad field
     points = [dict(zip(fields, combo, strict=True)) for combo in itertools.product(*grid.values())]
-    n = args.trials or int(problem.get("trial.n_trials", 10))
-    tasks = [(str(problem.path), p, n) for p in points]
+    tasks = [(str(problem.path), p, args.trials) for p in points]
     kwargs: dict[str, Any] = {"workers": args.workers, "progress": _progress(args)}
     if args.scheduler:
         kwargs["scheduler"] = args.scheduler
@@ -299,12 +312,12 @@ def _heat_maps(out: Path, rows: list[dict], fields: list[str], grid: dict[str, l
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    designs = sorted({(r["design"], r["T"]) for r in rows})
+    designs = sorted({(r["design"], r["T"]) for r in rows if r.get("design") is not None})
     fig, axes = plt.subplots(1, len(designs), figsize=(4 * len(designs), 3.6), squeeze=False, layout="constrained")
     for ax, (d, T) in zip(axes[0], designs, strict=True):
         Z = np.full((len(grid[fields[1]]), len(grid[fields[0]])), np.nan)
         for r in rows:
-            if r["design"] == d and r["T"] == T and r.get(metric) is not None:
+            if r.get("design") == d and r.get("T") == T and r.get(metric) is not None:
                 Z[grid[fields[1]].index(r[fields[1]]), grid[fields[0]].index(r[fields[0]])] = r[metric]
         im = ax.imshow(Z, origin="lower", aspect="auto",
                        extent=(min(grid[fields[0]]), max(grid[fields[0]]), min(grid[fields[1]]), max(grid[fields[1]])))
@@ -355,12 +368,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except (ProblemError, ValueError, TypeError) as exc:
+    except ProblemError as exc:
         print(f"workbench {args.command}: {exc}", file=sys.stderr)
         return EXIT_INPUT
-    except WorkbenchError as exc:
+    except WorkbenchError as exc:  # raised by the computation: numerical
         print(f"workbench {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_NUMERICAL
+    except (ValueError, TypeError) as exc:  # our own argument checks
+        print(f"workbench {args.command}: {exc}", file=sys.stderr)
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":

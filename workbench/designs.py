@@ -164,7 +164,8 @@ def check_case(case: DesignCase) -> dict[str, Any]:
     row: dict[str, Any] = {"design": case.name, "kind": case.kind, "T": case.T, "N": case.lifted.N,
                            "criterion": None, "spectral_radius": None, "induced_norm": None}
     H = getattr(case.operator, "filter_", None)
-    if H is not None and not isinstance(H, list):
+    # Suzuki's criterion is for one-trial laws: a two-trial law's filter_ leaves out its e_(k-1) term
+    if H is not None and not isinstance(H, list) and case.operator.n_past == 1:
         try:
             row["criterion"] = learning_criterion(case.plant, H).value
         except WorkbenchError as exc:

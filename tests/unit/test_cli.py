@@ -117,3 +117,27 @@ def test_python_dash_m_workbench():
     rows = json.loads(res.stdout)["rows"]
     crit = {(r["design"], r["T"]): r["criterion"] for r in rows}
     np.testing.assert_allclose(crit[("position, eq. (21)", 0.002)], 2.3073, rtol=1e-4)  # the suzuki report's value
+
+
+def test_review_findings(capsys, small, tmp_path):
+    """A sweep over n_trials runs that many trials; a study problem's [expected] is checked; --T must
+    be one of the problem's periods; one bad sweep point does not lose the others."""
+    out_dir = tmp_path / "n"
+    rc, _, err = run(capsys, "sweep", str(small), "--grid", "trial.n_trials=2,6", "--workers", "1", "--out", str(out_dir),
+                     "--quiet")
+    assert rc == EXIT_OK, err
+    rows = json.loads((out_dir / "sweep.json").read_text())["rows"]
+    e = {r["trial.n_trials"]: r["final_sup_error"] for r in rows if r["design"] == "NOILC"}
+    assert e[6.0] < e[2.0]
+    text = (__import__("workbench").problems.PROBLEMS_DIR / "kim_bien.toml").read_text()
+    wrong = tmp_path / "kim_bien.toml"
+    wrong.write_text(text.replace("rho = { value = 0.3,", "rho = { value = 0.9,"))
+    rc, _, err = run(capsys, "check", str(wrong))
+    assert rc == EXIT_FAILED and "rho" in err
+    rc, _, err = run(capsys, "run", str(small), "--T", "0.015")
+    assert rc == EXIT_INPUT and "not one of the problem's periods" in err
+    rc, _, err = run(capsys, "sweep", str(small), "--grid", "trial.duration=1,0.001", "--workers", "1",
+                     "--out", str(tmp_path / "bad"), "--quiet")
+    assert rc == EXIT_OK, err
+    rows = json.loads((tmp_path / "bad" / "sweep.json").read_text())["rows"]
+    assert any("point_error" in r for r in rows) and any(r.get("final_sup_error") is not None for r in rows)

@@ -57,6 +57,13 @@ class AdaptiveSettings:
     memory: str | float = "average"  # d_k of eq. (31): a number, or "average" (d_k = k / (k + 1))
     dt: float = 0.01                # s, the grid of the simulation and of the inverse
 
+    def __post_init__(self) -> None:
+        if not 0.0 < self.alpha <= 1.0:
+            raise ValueError(f"AdaptiveSettings: the forgetting factor alpha must be in (0, 1]; got {self.alpha}")
+        if not (self.dt > 0 and self.lam > 0 and self.Gamma > 0 and all(c > 0 for c in self.c)):
+            raise ValueError("AdaptiveSettings: dt, lam, Gamma and every c_i must be positive")
+        memory_factor(self.memory, 1)  # refuse a bad memory factor before any trial runs
+
 
 @dataclass
 class TrialRecord:

@@ -127,7 +127,8 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
     ``"position_velocity"`` (angle and velocity errors, ``(N, 2)``). The learning stops at the
     first trial whose integral error exceeds ``divergence`` times the first trial's (or whose
     simulation leaves the finite numbers): ``diverged_at`` names it. ``keep_paths`` lists the trials
-    whose end-effector paths are kept, in order; the last finite trial's path is appended.
+    whose end-effector paths are kept, in order; the last finite trial's path is appended unless
+    it is already kept (so ``paths[-1]`` is always the last finite trial's).
     """
     if outputs not in ("position", "position_velocity"):
         raise ValueError(f"learn_on_arm: outputs must be 'position' or 'position_velocity'; got {outputs!r}")
@@ -142,6 +143,7 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
     diverged = None
     e_q = np.zeros((N, 2))
     last_path: np.ndarray | None = None
+    last_kept = False
     for k in range(n_trials):
         try:
             trial = arm.simulate_trial(T, Kp, Kv, U, x0)
@@ -157,7 +159,8 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
         iae.append(T * np.abs(e_q).sum(axis=0))
         sup.append(np.abs(e_q).max(axis=0))
         last_path = np.asarray(trial.end_effector)
-        if k in keep_paths:
+        last_kept = k in keep_paths
+        if last_kept:
             paths.append(last_path)
         Us.append(U.copy())
         if k > 0 and np.any(iae[-1] > divergence * iae[0]):
@@ -170,10 +173,10 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
         for j, law in enumerate(laws):
             e = e_q[:, [j]] if outputs == "position" else np.column_stack([e_q[:, j], e_w[:, j]])
             U[:, j] = U[:, j] + _increment(law, U[:, j], e)
-    if last_path is not None:
+    if last_path is not None and not last_kept:
         paths.append(last_path)
     return ArmLearningHistory(
-        integral_error=np.array(iae), sup_error=np.array(sup), paths=paths, U=Us, q_error_last=e_q,
+        integral_error=np.array(iae).reshape(-1, 2), sup_error=np.array(sup).reshape(-1, 2), paths=paths, U=Us, q_error_last=e_q,
         diverged_at=diverged, outputs=outputs,
     )
 
