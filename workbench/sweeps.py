@@ -66,8 +66,7 @@ def sweep(
     progress
         Show a tqdm progress bar on stderr.
     chunksize
-        Points per task sent to a local worker (``None``: about four chunks per worker). Ignored with
-        ``scheduler``: each point is one Dask task.
+        Points per task (``None``: about four tasks per worker, local or on the cluster).
     scheduler
         The address of a running Dask scheduler (e.g. ``"tcp://127.0.0.1:8786"``). When given, the
         points run on that cluster's workers through a ``distributed.Client`` that is closed
@@ -93,7 +92,7 @@ def sweep(
     if scheduler is not None:
         if workers is not None and workers < 1:
             raise ValueError(f"sweep: workers must be >= 1; got {workers}")
-        return _sweep_on_cluster(func, points, scheduler, progress)
+        return _sweep_on_cluster(func, points, scheduler, progress, chunksize)
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise ValueError(f"sweep: workers must be >= 1; got {workers}")
@@ -116,7 +115,8 @@ def sweep(
         return list(it)
 
 
-def _sweep_on_cluster(func: Callable[[Any], T], points: list[Any], scheduler: str, progress: bool) -> list[T]:
+def _sweep_on_cluster(func: Callable[[Any], T], points: list[Any], scheduler: str, progress: bool,
+                      chunksize: int | None = None) -> list[T]:
     """The sweep on the Dask cluster at ``scheduler``: one task per point, results in point order."""
     if not isinstance(scheduler, str) or not scheduler.strip():
         raise SchedulerAddressError(
@@ -144,14 +144,24 @@ def _sweep_on_cluster(func: Callable[[Any], T], points: list[Any], scheduler: st
             ) from exc
         raise
     with client:
-        futures = client.map(func, points, pure=False)
+        # points in batches, several per worker: one task per cheap point costs more in scheduling
+        # than the point itself (benchmarks/sweeps.py: 441 points of 4 ms ran slower than one process)
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        size = chunksize or max(1, len(points) // (4 * workers))
+        batches = [points[i:i + size] for i in range(0, len(points), size)]
+        futures = client.map(_apply_batch, [func] * len(batches), batches, pure=False)
         if progress:
             from tqdm.auto import tqdm
 
             done = as_completed(futures, loop=client.loop)  # the client is not the default: give its loop
             for _ in tqdm(done, total=len(futures), desc="sweep", leave=False, file=sys.stderr):
                 pass
-        return client.gather(futures)
+        return [r for batch in client.gather(futures) for r in batch]
+
+
+def _apply_batch(func: Callable[[Any], T], batch: list[Any]) -> list[T]:
+    """One cluster task: ``func`` over a batch of points, in order."""
+    return [func(p) for p in batch]
 
 
 def _close_half_started_client(exc: BaseException, client_type: type) -> None:
