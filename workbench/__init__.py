@@ -33,8 +33,23 @@ Running trials (``simulation``)
 run_trials            the learning loop with disturbances, noise and divergence detection
 History               what happened: inputs, outputs, errors and their norms per trial
 
-Problems and reports
---------------------
+Nonminimum-phase plants and identification
+------------------------------------------
+inversion.stable_inverse            Chen-Paden stable inversion (pre- and post-actuation); also sampled
+identification.estimate_chain       Wang and Chen's filtered least squares; output map, Markov parameters
+operators.StableInverseLaw          the sampled stable inverse as a learning law
+simulation.adaptive_learning        Wang and Chen's loop with adaptive backstepping (``simulation.feedback``)
+
+The nonlinear arm
+-----------------
+simulation.TwoLinkArm               Tables 1 and 2 in casadi: servo step, whole trials, kinematics
+simulation.learn_on_arm             per-joint laws on the arm; ``GaussNewtonILC`` (linearised per trial)
+
+Problems, designs, reports and the command line
+-----------------------------------------------
+designs                   build, check and run the [[design]] entries of a problem file
+cli                       ``workbench list | check | run | report | sweep`` (``python -m workbench``)
+sweeps.sweep              a sweep on a local pool or a Dask cluster
 problems.load_problem     a problem file (TOML) with the source of every value
 reporting.Report          report.md, figures and numbers.json with solver versions
 """
