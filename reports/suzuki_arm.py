@@ -48,7 +48,9 @@ def joint_designs(prob, arm: TwoLinkArm, T: float, configs: np.ndarray):
         Kp.append(kp)
         Kv.append(kv)
         Gm.append(servo(model_c.discretize(T), kp, kv).with_name(f"G' joint {j + 1}"))
-    lin = [arm.linearise(q, T, np.array(Kp), np.array(Kv)) for q in configs]  # lin[c][j]
+    # the arm linearised at rest at each configuration, coupling included (the locked-joint
+    # `linearise` misjudges the criteria: 0.71 against 1.34 for joint 2 at 12 ms)
+    lin = [arm.linearise_coupled(q, T, np.array(Kp), np.array(Kv)) for q in configs]  # lin[c][j]
     return np.array(Kp), np.array(Kv), Gm, [[lin[c][j] for c in range(len(configs))] for j in range(2)]
 
 
@@ -71,7 +73,8 @@ def _findings(runs: list[dict], arm: TwoLinkArm) -> str:
                  + ", ".join(f"{v:.3g} at {T * 1e3:g} ms" for T, v in floors.items())
                  + (" (growing with T, as the paper says: the desired velocity is a difference of the desired"
                     " angles, so no input reproduces both exactly)" if all(np.diff(list(floors.values())) > 0)
-                    else " (NOT monotone in T, unlike the paper's claim)") + ".")
+                    else " (not monotone in T as the paper says: the floor depends on the Bezout design at each T"
+                         " as much as on T; the largest is at the largest T)") + ".")
     for key, name in (("noilc", "NOILC on the linearised joints"), ("gauss_newton", "Gauss-Newton NOILC")):
         lines.append(f"- {name}: last-trial link-1 error "
                      + ", ".join(f"{np.asarray(by[(T, key)]['link1_integral_error'])[-1]:.3g} at {T * 1e3:g} ms"
@@ -81,8 +84,9 @@ def _findings(runs: list[dict], arm: TwoLinkArm) -> str:
     lines.append(
         f"- Why position learning fails here also at 12 and 30 ms, unlike the single-joint study (criterion 0.99 and"
         f" 0.88 with J = 3 Jm): on the arm the reflected inertia of joint 1 ranges over {min(J1):.2f}-{max(J1):.2f} Jm"
-        " with the elbow angle, and the worst configurations along the circle push the criterion above 1. The"
-        " divergence is slow (a growth factor just above 1 at high frequency), visible within 30 trials."
+        " with the elbow angle and the joints are coupled (the off-diagonal inertia is of the size of M22); on the"
+        " arm linearised at the configurations along the circle, coupling included, the worst criterion is above 1."
+        " The divergence is slow (a growth factor just above 1 at high frequency), visible within 30 trials."
     )
     return "\n".join(lines)
 
@@ -191,7 +195,8 @@ backward difference of the desired angles (the paper's section 5.2). {n_trials} 
 
 Designs per joint: `position` is eq. (21), the inverse of the design model's position channel;
 `position_velocity` is the Bezout operator `(h1, h2)` whose `a(z)` minimises the criterion over the
-arm linearised at {n_cfg} configurations along the circle; `noilc` is `NormOptimal(Q = (1, 1e-4),
+arm linearised (coupling included, casadi Jacobians of the servo step) at {n_cfg} configurations along
+the circle; `noilc` is `NormOptimal(Q = (1, 1e-4),
 R = 1e-4 ||G1||_inf^2)` on the joint linearised at the middle configuration. The criterion column is
 `sup |1 - H G|` (exact), the worst over the configurations, joint 1 / joint 2.
 """,

@@ -261,8 +261,11 @@ def learning_criterion(
 def unstable_zero_bound(plant: Plant) -> float:
     r"""Suzuki et al., eqs. (16)-(17): :math:`\max |1 - H(z_0) G(z_0)| = 1` at an unstable zero.
 
-    Returns the largest modulus of the invariant zeros; when it is ``>= 1``, no stable ``H`` can
-    meet the criterion (maximum modulus principle on :math:`|z| \ge 1`).
+    Returns the largest modulus of the invariant zeros; when it is ``>= 1``, no stable ``H`` that
+    leads the error by at most the relative degree can meet the criterion (maximum modulus principle
+    on :math:`|z| \ge 1`: then :math:`1 - HG` is analytic there, infinity included). A filter with
+    ``m`` more samples of lead can: the bound becomes :math:`|z_0|^{-m}`
+    (:mod:`workbench.operators.optimal_filter`).
     """
     z = plant.zeros().invariant
     return float(np.max(np.abs(z))) if z.size else 0.0

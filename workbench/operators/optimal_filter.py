@@ -19,7 +19,9 @@ Options keep it an SOCP:
 - ``plants``: more plants sharing ``t`` (min-max over a plant set);
 - ``uncertainty`` :math:`W(\omega) \ge 0`: :math:`|1 - HG| + W |HG| \le t`, which guarantees
   :math:`|1 - H G (1 + \Delta)| \le t` for every :math:`|\Delta(e^{j\omega T})| \le W(\omega)`
-  (two cones per point, with a slack :math:`s \ge |HG|`);
+  AT THE GRID FREQUENCIES (two cones per point, with a slack :math:`s \ge |HG|`); between grid points
+  nothing is guaranteed and nothing re-checks it (a lightly damped plant on a 128-point grid showed
+  0.72 where t = 0.30): use a dense grid. ``hf_bound`` is likewise enforced on the grid only;
 - ``hf_bound = (w_from, b)``: :math:`\|H(e^{j\omega T})\|_2 \le b` for :math:`\omega \ge w_{from}`.
 
 Caveat (Suzuki et al., eqs. (16)-(17)): an unstable zero :math:`z_0` of :math:`G` forces
@@ -417,7 +419,10 @@ def optimal_fir(
         iterations += 1
         viol = socp.violation(yv)
         left, right = np.r_[-np.inf, viol[:-1]], np.r_[viol[1:], -np.inf]
-        new = (viol > EXCHANGE_TOL * max(1.0, abs(yv[0]))) & (viol >= left) & (viol >= right) & ~work
+        bad = (viol > EXCHANGE_TOL * max(1.0, abs(yv[0]))) & ~work
+        new = bad & (viol >= left) & (viol >= right)
+        if bad.any() and not new.any():  # violated points beside working ones: add the worst of them
+            new = bad & (viol == viol[bad].max())
         if not new.any():
             break
         if iterations >= MAX_EXCHANGES:

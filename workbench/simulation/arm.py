@@ -340,6 +340,12 @@ class TwoLinkArm:
         T = positive_float(owner, "T", T)
         Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
         n = self.default_substeps(T) if substeps is None else positive_int(owner, "substeps", substeps)
+        fastest = max(m.Ra / m.La for m in self.motors)  # the electrical poles, about -1600 1/s
+        if (T / n) * fastest > 2.0:  # RK4's real stability limit is 2.785; keep a margin for accuracy
+            raise ValueError(
+                f"{owner}: {n} sub-steps of {T / n * 1e3:.3g} ms are too coarse for the electrical time constant"
+                f" {1e3 / fastest:.3g} ms (RK4 needs h |lambda| < 2.785; use >= {int(np.ceil(T * fastest / 2.0))})"
+            )
         key = (T, tuple(Kp), tuple(Kv), n)
         if key not in self._steps:
             x, U = ca.SX.sym("x", 6), ca.SX.sym("U", 2)
@@ -407,8 +413,11 @@ class TwoLinkArm:
         """The sampled single-joint servos at configuration ``q`` (outputs angle, velocity), one per joint.
 
         Each is ``servo(motor.with_(inertia_factor=J/Jm).plant().discretize(T), Kp[j], Kv[j])`` with
-        ``J = reflected_inertia(q)[j]``: the other joint is locked. The coupling terms (off-diagonal
-        inertia; Coriolis and centrifugal terms, which vanish to first order at rest) and gravity are ignored.
+        ``J = reflected_inertia(q)[j]``: a LOCKED-JOINT approximation (Suzuki's single-joint model), not
+        the arm's linearisation. The off-diagonal inertia is of the size of ``M22`` for this arm, so
+        the coupling it ignores changes the joint models by 0.1-10% and learning criteria computed on
+        them by much more (0.71 here against 1.34 on the coupled linearisation for joint 2 at 12 ms);
+        :meth:`linearise_coupled` gives the exact linearisation of :meth:`servo_step`.
         """
         owner = "TwoLinkArm.linearise"
         q = _vector(owner, "q", q, 2)
@@ -417,6 +426,32 @@ class TwoLinkArm:
             servo(self.joint_motor(j, q).plant(name=f"arm joint {j + 1}").discretize(T), Kp[j], Kv[j])
             for j in range(2)
         ]
+
+    def linearise_coupled(self, q, T: float, Kp, Kv) -> list[Plant]:
+        r"""The exact linearisation of :meth:`servo_step` at rest at ``q`` (casadi Jacobians), per joint.
+
+        At rest (``w = 0``, ``i = 0``, no gravity) with ``U = K_P q`` the arm is at equilibrium;
+        :math:`\delta x_{i+1} = A \delta x_i + B \delta U_i` couples both joints. Joint ``j``'s plant is
+        the channel from :math:`U_j` to :math:`(q_j, w_j)` with the other command held: 6 states,
+        coupling included (the single-joint view a per-joint learning law sees).
+        """
+        owner = "TwoLinkArm.linearise_coupled"
+        q = _vector(owner, "q", q, 2)
+        Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
+        if self.params.gravity:
+            raise ValueError(f"{owner}: with gravity, rest at q is not an equilibrium of the servo (U = Kp q)")
+        step = self.servo_step(T, Kp, Kv)
+        x = ca.SX.sym("x", 6)
+        u = ca.SX.sym("U", 2)
+        jac = ca.Function("step_linearisation", [x, u], [ca.jacobian(step(x, u), x), ca.jacobian(step(x, u), u)])
+        x0 = np.concatenate([q, np.zeros(4)])
+        A, B = (np.asarray(m) for m in jac(x0, Kp * q))
+        out = []
+        for j in range(2):
+            C = np.zeros((2, 6))
+            C[0, j] = C[1, 2 + j] = 1.0
+            out.append(Plant.from_ss(A, B[:, [j]], C, dt=T, name=f"arm joint {j + 1} (coupled)"))
+        return out
 
     def design_gains(self, T: float, wn: float = 200.0, zeta: float = 1.2) -> tuple[np.ndarray, np.ndarray]:
         """``(Kp, Kv)`` per joint by the rule of ``problems/suzuki_joint.toml``: the sampled closed loop of the
