@@ -140,7 +140,8 @@ def suzuki_section(prob, rep: Report) -> list[dict]:
     dur, amp, t_move = (float(prob.get(k)) for k in ("suzuki.duration", "suzuki.move", "suzuki.move_time"))
     qp, qv = float(prob.get("suzuki.Q_position")), float(prob.get("suzuki.Q_velocity"))
     v_max = float(prob.get("suzuki.v_max"))
-    runs, rows, conds = [], [], []
+    runs, rows, conds, longs = [], [], [], []
+    n_long = int(prob.get("suzuki.n_long"))
     fig, axes = plt.subplots(1, len(Ts), figsize=(11, 3.6), layout="constrained", sharey=True)
     for ax, T in zip(axes, Ts, strict=True):
         G, Gm, Kp, Kv = joint_models(sj, T)
@@ -162,13 +163,25 @@ def suzuki_section(prob, rep: Report) -> list[dict]:
         for key, label, op, model, plant, ref in cases:
             res = learn(op, model, plant, ref, u0, n_trials)
             v_last = res["u"][-1] - u0
-            runs.append({"T": T, "operator": key, "label": label, "N": N, "R": R,
+            # the trial-to-trial error map on the TRUE joint, I - G L0 (linear laws only)
+            sr = nrm = None
+            if op.bounds is None:
+                lc = wb.lifted_criteria(plant.G, op.lifted_matrices()[0])
+                sr, nrm = lc.spectral_radius, lc.induced_norm
+            long = None
+            if key == "position":  # the long run that the criterion predicts
+                long = learn(wb.NormOptimal(Q=qp, R=R), model, plant, ref, u0, n_long)["sup"]
+            runs.append({"T": T, "operator": key, "label": label, "N": N, "R": R, "spectral_radius": sr,
+                         "induced_norm": nrm, "long_run_sup_error": long,
                          "integral_abs_position_error": res["iae"],
                          "sup_position_error": res["sup"], "l2_position_error": res["l2"],
                          "certificates": res["certificate"], "v_peak": float(np.abs(v_last).max())})
             rows.append([f"{T * 1e3:g} ms", label, res["sup"][0], res["sup"][1], res["sup"][-1],
-                         float(np.abs(v_last).max()),
+                         float(np.abs(v_last).max()), "-" if sr is None else f"{sr:.4g} / {nrm:.4g}",
                          max((c["max_residual"] for c in res["certificate"]), default=float("nan"))])
+            if long is not None:
+                k_min = int(np.argmin(long))
+                longs.append([f"{T * 1e3:g} ms", long[0], k_min + 1, long[k_min], long[-1]])
             ax.semilogy(np.arange(1, n_trials + 1), res["sup"], "o-", ms=3, label=label)
         ax.set(title=f"T = {T * 1e3:g} ms", xlabel="trial k")
         # the lifted inverse of the true joint's position channel: the sampling zero at small T
@@ -193,14 +206,24 @@ the servo command `U = Kp theta_d + Kv omega_d + v`, starting from `v = 0`. Weig
 
 """
         + markdown_table(["T", "design", "sup|e_1|", "sup|e_2|", f"sup|e_{n_trials}|", "peak |v| (V)",
-                          "worst KKT residual"], rows)
+                          "rho / ||.|| of I - G L0 (true joint)", "worst KKT residual"], rows)
         + f"""
 
-Unlike the LTI filter `H` of eq. (21), NOILC is a lifted (time-varying) operator designed for the
-finite trial: its convergence does not rest on Suzuki's frequency criterion, so position-only NOILC
-converges at 2 ms, where the true joint has an unstable sampling zero and no stable LTI `H` can meet
-the criterion. The bound on `v` stops the error where the model needs more than {v_max:g} V of
-correction. The lifted inverse tells the same story through conditioning:
+NOILC is a lifted (time-varying) operator designed for the finite trial, so its convergence is
+decided by the lifted error map `I - G L0` on the true joint, not by Suzuki's frequency criterion.
+With the model error (G' has no inductance and `J = Jm`) the position design's map has a spectral
+radius above 1 at 2 ms (the true joint's unstable sampling zero): the first trials fall fast, then the
+error grows. (With two outputs per input the map always has eigenvalue 1: `N` of the `2N` error
+directions cannot be changed; there the trials are the evidence.) Over {n_long} trials (position NOILC):
+
+"""
+        + markdown_table(["T", "sup|e_1|", "best trial", "best sup|e|", f"sup|e_{n_long}|"], longs)
+        + f"""
+
+So {n_trials} trials hide a slow divergence at 2 ms, as the lifted criterion predicts; at 12 and 30 ms
+the spectral radius is below 1 and the error settles. The bound on `v` stops the error where the model
+needs more than {v_max:g} V of correction. The lifted inverse tells the story of the sampling zero
+through conditioning:
 
 """
         + markdown_table(["T", "N", "cond_1(G1) true joint", "cond_1(G1') model", "largest |zero| of G1"],
@@ -323,3 +346,36 @@ assumptions (`problems/noilc.toml`).
 
 if __name__ == "__main__":
     print(main())
+
+
+def check(problem=None) -> list[dict]:
+    """``workbench check noilc``: the lifted criteria of the unconstrained NOILC designs of the report
+    (designed on the model, evaluated on the plant): the Kim-Bien plant (exact model and B x 1.3) and
+    Suzuki's joint (designed on G', evaluated on the true joint) per period."""
+    prob = problem if problem is not None else load_problem(PROBLEM)
+    rows = []
+    kb = load_problem(prob.get("kim_bien.problem"))
+    T = float(prob.get("kim_bien.T"))
+    cont = kb.plant()
+    N = int(round(float(kb.get("trial.duration")) / T))
+    plant = cont.discretize(T)
+    gain = float(prob.get("kim_bien.model_gain"))
+    R = float(prob.get("kim_bien.R_relative")) * hinf(plant) ** 2
+    G = wb.lift(plant, N).G
+    for name, model in (("Kim-Bien NOILC, exact model", plant),
+                        (f"Kim-Bien NOILC, model B x {gain:g}", wb.Plant.from_ss(cont.A, gain * cont.B, cont.C).discretize(T))):
+        L0, _ = wb.NormOptimal(Q=float(prob.get("kim_bien.Q")), R=R).design(wb.lift(model, N)).lifted_matrices()
+        lc = wb.lifted_criteria(G, L0)
+        rows.append({"design": name, "T": T, "spectral_radius": lc.spectral_radius, "induced_norm": lc.induced_norm,
+                     "converges": bool(lc.spectral_radius < 1)})
+    sj = load_problem(prob.get("suzuki.problem"))
+    for Ts in (float(t) for t in prob.get("suzuki.T")):
+        Gt, Gm, _, _ = joint_models(sj, Ts)
+        Nj = int(round(float(prob.get("suzuki.duration")) / Ts))
+        Rj = float(prob.get("suzuki.R_relative")) * hinf(Gm.output(0)) ** 2
+        L0, _ = wb.NormOptimal(Q=float(prob.get("suzuki.Q_position")), R=Rj).design(wb.lift(Gm.output(0), Nj)).lifted_matrices()
+        lc = wb.lifted_criteria(wb.lift(Gt.output(0), Nj).G, L0)
+        rows.append({"design": "Suzuki joint NOILC (position), on G', true joint", "T": Ts,
+                     "spectral_radius": lc.spectral_radius, "induced_norm": lc.induced_norm,
+                     "converges": bool(lc.spectral_radius < 1)})
+    return rows

@@ -219,3 +219,25 @@ to a floor that grows with T. The next section compares, from these numbers.
 
 if __name__ == "__main__":
     print(main())
+
+
+def check(problem=None) -> list[dict]:
+    """``workbench check suzuki_arm``: the criteria of the per-joint designs on the arm linearised at
+    the configurations along the circle (coupling included), worst over the configurations."""
+    prob = problem if problem is not None else load_problem(PROBLEM)
+    arm = build_arm(prob)
+    tr = prob.get("trajectory")
+    n_cfg = int(prob.get("learning.config_samples"))
+    rows = []
+    for T in (float(t) for t in prob.get("learning.T")):
+        task = circle_task(arm, tr["center"], tr["radius"], tr["duration"], T, elbow=tr["elbow"], velocity=tr["velocity"])
+        configs = task.q_d[np.linspace(0, task.N, n_cfg).astype(int)]
+        _, _, Gm, lin = joint_designs(prob, arm, T, configs)
+        for j in range(2):
+            pos = max(wb.learning_criterion(p.output(0), position_operator(Gm[j])).value for p in lin[j])
+            H = optimal_bezout_operator(Gm[j], evaluate_on=lin[j]).filter
+            pv = max(wb.learning_criterion(p, H).value for p in lin[j])
+            rows += [{"design": f"joint {j + 1}, position (eq. 21)", "T": T, "criterion": pos, "converges": pos < 1},
+                     {"design": f"joint {j + 1}, position + velocity (Bezout)", "T": T, "criterion": pv,
+                      "converges": pv < 1}]
+    return rows

@@ -199,3 +199,25 @@ DIFFERENCES = """
 
 if __name__ == "__main__":
     print(main())
+
+
+def check(problem) -> list[dict]:
+    """``workbench check wang_chen_nmp2``: the plant's poles and zeros and what stable inversion of the
+    initial model needs (the unstable zeros make it non-causal: pre-actuation)."""
+    from workbench.inversion import stable_inverse
+
+    ch, ini = problem.get("chain"), problem.get("initial")
+    f, T = desired(problem)
+    t = np.arange(0.0, T + 0.005, 0.01)
+    rows = []
+    for name, a, C in (("true plant", ch["a"], ch["C"]), ("initial model", ini["a"], ini["C"])):
+        p = chain_plant(a, C)
+        inv = stable_inverse(p, np.column_stack([f(t, j) for j in range(p.relative_degree + 1)]), t)
+        def fmt(z):
+            return ", ".join(f"{c.real:.4g}" if abs(c.imag) < 1e-12 else f"{c.real:.4g}{c.imag:+.4g}j" for c in z)
+
+        rows.append({"design": name, "poles": fmt(p.poles()), "zeros": fmt(p.zeros().per_output[0]),
+                     "relative_degree": p.relative_degree,
+                     "unstable_zeros": inv.n_unstable, "pre_actuation_s": inv.pre, "post_actuation_s": inv.post,
+                     "peak_u": float(np.abs(inv.u).max())})
+    return rows

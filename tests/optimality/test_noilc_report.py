@@ -78,3 +78,14 @@ def _true_position_channel(T):
     G, _, _, _ = joint_models(load_problem("suzuki_joint"), T)
     p = G.output(0)
     return p.A, p.B, p.C, p.D, T
+
+
+def test_the_lifted_criterion_predicts_the_long_run(numbers):
+    """Position NOILC designed on G' and run on the true joint: spectral radius of I - G L0 above 1 at
+    2 ms (the error falls, then grows over the long run), below 1 at 12 and 30 ms (it settles)."""
+    runs = {r["T"]: r for r in numbers["suzuki"]["runs"] if r["operator"] == "position"}
+    long2 = np.array(runs[0.002]["long_run_sup_error"])
+    assert runs[0.002]["spectral_radius"] > 1 and long2[-1] > 1e3 * long2.min()
+    for T in (0.012, 0.03):
+        long = np.array(runs[T]["long_run_sup_error"])
+        assert runs[T]["spectral_radius"] < 1 and long[-1] <= 1e-6 * long[0]

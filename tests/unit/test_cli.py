@@ -141,3 +141,19 @@ def test_review_findings(capsys, small, tmp_path):
     assert rc == EXIT_OK, err
     rows = json.loads((tmp_path / "bad" / "sweep.json").read_text())["rows"]
     assert any("point_error" in r for r in rows) and any(r.get("final_sup_error") is not None for r in rows)
+
+
+def test_every_shipped_problem_checks(capsys):
+    """`workbench check` works for every shipped problem; spot values against independent facts."""
+    from workbench.problems import known_problems
+
+    for name in known_problems():
+        if name == "suzuki_arm":
+            continue  # a few seconds of Bezout fits; its report test covers the same criteria
+        rc, out, err = run(capsys, "check", name, "--json")
+        assert rc == EXIT_OK, (name, err)
+        rows = json.loads(out)["rows"]
+        assert rows, name
+        if name == "wang_chen_nmp2":
+            true = next(r for r in rows if r["design"] == "true plant")
+            assert true["unstable_zeros"] == 1 and true["pre_actuation_s"] > 1.0  # the zero at +10
