@@ -242,6 +242,7 @@ def _fir(notes: list[str], label: str, *args, **kwargs):
     """``optimal_fir``, with clarabel's 'optimal_inaccurate' recorded (our certificate is the judge)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", wb.InaccurateSolutionWarning)
+        warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)  # cvxpy's twin of ours
         res = optimal_fir(*args, **kwargs)
     for w in caught:
         if issubclass(w.category, wb.InaccurateSolutionWarning):
