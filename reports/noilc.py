@@ -39,13 +39,12 @@ def learn(op, model: wb.LiftedSystem, plant: wb.LiftedSystem, reference: np.ndar
     """Run ``n_trials`` on ``plant`` with ``op`` designed on ``model``; per-trial error norms and certificates."""
     op.design(model, **(design_kwargs or {}))
     u = u0.copy()
-    out: dict = {"l2": [], "sup": [], "iae": [], "certificate": [], "solve_time": [], "u": [], "e_last": None}
+    out: dict = {"l2": [], "sup": [], "iae": [], "certificate": [], "solve_time": [], "u": []}
     for _ in range(n_trials):
         e = reference - plant.response(u)
         out["l2"].append(float(np.linalg.norm(e[:, channel])))
         out["sup"].append(float(np.abs(e[:, channel]).max()))
         out["iae"].append(float(np.sum(np.abs(e[:, channel])) * plant.dt))
-        out["e_last"] = e
         u_next = op.update(u, e)
         if hasattr(op, "solution_") or getattr(op, "inner_", None) is not None:
             c = op.certificate_
@@ -161,16 +160,16 @@ def suzuki_section(prob, rep: Report) -> list[dict]:
              wb.NormOptimal(Q=[qp, qv], R=R, bounds=bounds), Lm, L, np.column_stack([th, om])),
         ]
         for key, label, op, model, plant, ref in cases:
-            res = learn(op, model, plant, ref, u0, n_trials)
+            # the position design runs the long study once; its first trials are the table's
+            res = learn(op, model, plant, ref, u0, n_long if key == "position" else n_trials)
+            long = res["sup"] if key == "position" else None
+            res = {k: v[:n_trials] if isinstance(v, list) else v for k, v in res.items()}
             v_last = res["u"][-1] - u0
             # the trial-to-trial error map on the TRUE joint, I - G L0 (linear laws only)
             sr = nrm = None
             if op.bounds is None:
                 lc = wb.lifted_criteria(plant.G, op.lifted_matrices()[0])
                 sr, nrm = lc.spectral_radius, lc.induced_norm
-            long = None
-            if key == "position":  # the long run that the criterion predicts
-                long = learn(wb.NormOptimal(Q=qp, R=R), model, plant, ref, u0, n_long)["sup"]
             runs.append({"T": T, "operator": key, "label": label, "N": N, "R": R, "spectral_radius": sr,
                          "induced_norm": nrm, "long_run_sup_error": long,
                          "integral_abs_position_error": res["iae"],

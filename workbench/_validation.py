@@ -93,3 +93,9 @@ def real_gain(owner: str, name: str, value: object, shape: tuple[int, int]) -> n
     arr = np.atleast_2d(arr)
     check_shape(owner, name, arr, shape)
     return arr
+
+
+def first_non_finite(rows: np.ndarray) -> int | None:
+    """Index of the first row of a trajectory that holds NaN or infinity, or None (divergence checks)."""
+    finite = np.isfinite(rows).all(axis=1)
+    return None if finite.all() else int(np.argmin(finite))

@@ -91,8 +91,8 @@ def reference_signal(problem: Problem, t: np.ndarray, ny: int) -> np.ndarray:
     return np.repeat(y[:, None], ny, axis=1)
 
 
-def build_operator(spec: dict[str, Any]) -> LearningOperator:
-    """The operator of one ``[[design]]`` entry (validated by the loader)."""
+def build_operator(spec: dict[str, Any], T: float) -> LearningOperator:
+    """The operator of one ``[[design]]`` entry (validated by the loader) at sampling period ``T``."""
     kind = spec["kind"]
     if kind == "PType":
         return PType(spec["p"])
@@ -110,7 +110,7 @@ def build_operator(spec: dict[str, Any]) -> LearningOperator:
     if kind == "OptimalFilter":
         return OptimalFilter(spec["n_causal"], spec["n_noncausal"], n_grid=spec.get("n_grid", 1024))
     if kind == "Filter":
-        return FilterOperator(LearningFilter.from_tf(spec["num"], spec["den"], dt=1.0))
+        return FilterOperator(LearningFilter.from_tf(spec["num"], spec["den"], dt=T, name=spec["name"]))
     raise ProblemError(f"unknown design kind {kind!r}")  # the loader has already refused it
 
 
@@ -151,9 +151,7 @@ def design_cases(problem: Problem, T: float | None = None, design: str | None = 
         for spec in specs:
             if design is not None and spec["name"] != design:
                 continue
-            op = build_operator(spec)
-            if isinstance(op, FilterOperator):
-                op = FilterOperator(LearningFilter.from_tf(spec["num"], spec["den"], dt=Ts, name=spec["name"]))
+            op = build_operator(spec, Ts)
             op.design(lifted)
             cases.append(DesignCase(spec["name"], spec["kind"], Ts, plant, lifted, op, ref))
     return cases

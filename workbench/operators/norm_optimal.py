@@ -154,6 +154,7 @@ class NormOptimal(LearningOperator):
         # and the banded solve faster than the Cholesky one at every N measured
         form = "sparse" if self.formulation == "auto" else self.formulation
         qp = lifted_programme(lifted, Q, R, S, form, families)
+        self._weights = (Q, R)
         self.programme_ = qp
         self.formulation_ = form
         self._solver: ConvexProgramme | BandedKKT | None = None
@@ -269,8 +270,7 @@ class NormOptimal(LearningOperator):
             )
         if self._L0 is None:
             G = lifted.G
-            Qb = block_weights("NormOptimal", "Q", self.Q, lifted.N, lifted.ny, definite=False)
-            Rb = block_weights("NormOptimal", "R", self.R, lifted.N, lifted.nu, definite=False)
+            Qb, Rb = self._weights
             QG = block_diagonal(Qb) @ G
             H = G.T @ QG + block_diagonal(Rb).toarray()
             self._L0 = sla.cho_solve(sla.cho_factor(H, lower=True), QG.T)

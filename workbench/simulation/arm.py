@@ -42,7 +42,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from .._validation import as_real_array, check_shape, positive_float, positive_int
+from .._validation import as_real_array, check_shape, first_non_finite, positive_float, positive_int
 from ..exceptions import DimensionError, WorkbenchError
 from ..plants import Plant
 from ..servo import DCMotorJoint, gains_from_continuous_poles, servo
@@ -388,9 +388,8 @@ class TwoLinkArm:
         X = np.vstack([x0, np.asarray(F(x0, U.T)).T])
         T = float(T)
         t = T * np.arange(N + 1)
-        finite = np.isfinite(X).all(axis=1)
-        if not finite.all():
-            k = int(np.argmin(finite))
+        k = first_non_finite(X)
+        if k is not None:
             raise ArmDivergenceError(
                 f"{owner}: the state is not finite from sample {k} (t = {t[k]:.6g} s) of {N}; last finite state "
                 f"{X[k - 1].tolist()} (Kp={Kp.tolist()}, Kv={Kv.tolist()}, T={T})",

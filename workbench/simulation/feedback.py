@@ -67,7 +67,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .._validation import as_real_array, as_trial_signal, check_shape, positive_int
+from .._validation import as_real_array, as_trial_signal, check_shape, first_non_finite, positive_int
 from ..exceptions import DimensionError, WorkbenchError
 
 __all__ = ["AdaptiveBackstepping", "BacksteppingDivergenceError", "BacksteppingTrial", "GainError"]
@@ -313,9 +313,8 @@ class AdaptiveBackstepping:
         S = np.asarray(F(np.concatenate([x0, theta0]), X_d[:-1].T, X_d[1:].T, U_d[None, :-1], U_d[None, 1:],
                          a_hat, a_true, h[None, :]))
         S = np.vstack([np.concatenate([x0, theta0]), S.T])
-        finite = np.isfinite(S).all(axis=1)
-        if not finite.all():
-            k = int(np.argmin(finite))
+        k = first_non_finite(S)
+        if k is not None:
             raise BacksteppingDivergenceError(
                 f"{owner}: the closed-loop state is not finite from sample {k} (t = {t[k]:.6g}) of {N}; last finite"
                 f" state {S[k - 1].tolist()}; reduce the sample interval or raise substeps (now {substeps})",
