@@ -15,7 +15,7 @@ import pytest
 import scipy.linalg as sla
 import sympy as sp
 
-from workbench.exceptions import DimensionError
+from workbench.exceptions import DimensionError, OutOfRangeError
 from workbench.servo import DCMotorJoint, servo
 from workbench.simulation.arm import (
     ArmDivergenceError,
@@ -151,6 +151,57 @@ def test_equations_agree_with_newton_euler(arm):
         lhs = tau + N**2 * Jm * a + N**2 * Dm * x[2:4]
         rhs = N * KT * x[4:6]
         np.testing.assert_allclose(lhs, rhs, rtol=1e-10, atol=1e-10 * np.abs(rhs).max())
+
+
+def lagrange_inverse_dynamics(arm: TwoLinkArm, q, w, a) -> np.ndarray:
+    """tau = A a - b from the sympy Lagrange equations with the motors removed (Jm = Dm = 0, N = KT = 1, i = 0):
+    then A = M(q) and b = -h(q, qd), so A a - b is the links' torque (independent of the arm's code)."""
+    (m1, I1, l1, k1), (m2, I2, _, k2) = LINKS
+    consts = [m1, I1, l1, k1, m2, I2, k2, arm.params.gravity, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]
+    A, b = (np.array(fn(*q, *w, 0.0, 0.0, *consts), dtype=float) for fn in SYMPY)
+    return A @ a - b.ravel()
+
+
+@pytest.mark.parametrize("arm", [ARM, ARM_G], ids=["horizontal", "gravity"])
+def test_inverse_dynamics_against_lagrange_and_newton_euler(arm):
+    """tau = M(q) qdd + h(q, qd): the sympy Lagrange equations and the Newton-Euler recursion, per sample and
+    vectorised over samples; h is tau at qdd = 0, and M(q) is what remains."""
+    rng = np.random.default_rng(7)
+    X = random_states(30, seed=6)
+    Acc = rng.uniform(-20, 20, (30, 2))
+    taus = arm.inverse_dynamics(X[:, 0:2], X[:, 2:4], Acc)
+    assert taus.shape == (30, 2)
+    for x, a, tau in zip(X, Acc, taus, strict=True):
+        q, w = x[0:2], x[2:4]
+        ne = newton_euler_torques(q, w, a, arm.params.gravity)
+        np.testing.assert_allclose(tau, ne, rtol=1e-11, atol=1e-11 * np.abs(ne).max())
+        np.testing.assert_allclose(tau, lagrange_inverse_dynamics(arm, q, w, a), rtol=1e-11, atol=1e-11 * np.abs(ne).max())
+        np.testing.assert_allclose(arm.inverse_dynamics(q, w, a), tau, rtol=1e-14, atol=1e-14)
+        h_ne = newton_euler_torques(q, w, np.zeros(2), arm.params.gravity)
+        np.testing.assert_allclose(arm.bias_torques(q, w), h_ne, rtol=1e-11, atol=1e-11 * max(np.abs(h_ne).max(), 1.0))
+        np.testing.assert_allclose(tau - arm.bias_torques(q, w), jacobian_inertia(*q) @ a, rtol=1e-11,
+                                   atol=1e-11 * np.abs(tau).max())
+
+
+def test_inverse_dynamics_closes_the_loop_with_the_ode():
+    """The ODE's accelerations at a state, fed back to inverse_dynamics, give the motor torque minus the rotor
+    and damping terms: tau = N KT i - N^2 (Jm qdd + Dm qd) (the module's joint equation)."""
+    k = np.array(MOTORS).T
+    Jm, Dm, KT, N = k[0], k[1], k[3], k[6]
+    for x in random_states(10, seed=8):
+        a = xdot(ARM_G, x, np.zeros(2))[2:4]
+        tau = ARM_G.inverse_dynamics(x[0:2], x[2:4], a)
+        ref = N * KT * x[4:6] - N**2 * (Jm * a + Dm * x[2:4])
+        np.testing.assert_allclose(tau, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
+
+
+def test_inverse_dynamics_input_checks():
+    with pytest.raises(DimensionError, match="inverse_dynamics: qdd"):
+        ARM.inverse_dynamics([0.0, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0])
+    with pytest.raises(DimensionError, match="same shape"):
+        ARM.inverse_dynamics(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="bias_torques: qd must be finite"):
+        ARM.bias_torques([0.0, 0.0], [np.nan, 0.0])
 
 
 # ---------------------------------------------------------------------- energy
@@ -388,5 +439,5 @@ def test_input_checks():
         ARM.simulate_trial(0.002, [1.0, 1.0], [1.0, 1.0], np.zeros((10, 3)))
     with pytest.raises(DimensionError, match="x0"):
         ARM.simulate_trial(0.002, [1.0, 1.0], [1.0, 1.0], np.zeros((10, 2)), x0=np.zeros(4))
-    with pytest.raises(DimensionError, match="substeps"):
+    with pytest.raises(OutOfRangeError, match="substeps"):
         ARM.servo_step(0.002, 1.0, 1.0, substeps=0)

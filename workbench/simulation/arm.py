@@ -43,24 +43,19 @@ import casadi as ca
 import numpy as np
 
 from .._validation import as_real_array, check_shape, first_non_finite, positive_float, positive_int
-from ..exceptions import DimensionError, WorkbenchError
+from ..exceptions import (  # noqa: F401 - ArmDivergenceError, UnreachableError re-exported
+    ArgumentError,
+    ArmDivergenceError,
+    ChoiceError,
+    DimensionError,
+    OutOfRangeError,
+    UnreachableError,
+    WorkbenchError,
+)
 from ..plants import Plant
-from ..servo import DCMotorJoint, gains_from_continuous_poles, servo
+from ..servo import SUZUKI_WN, SUZUKI_ZETA, DCMotorJoint, servo, suzuki_gains
 
 MAX_SUBSTEP = 0.25e-3  # s: default RK4 sub-step bound (electrical time constant La/Ra is about 0.6 ms)
-
-
-class ArmDivergenceError(WorkbenchError, RuntimeError):
-    """The arm simulation produced non-finite states; ``sample`` is the first such sample index."""
-
-    def __init__(self, message: str, sample: int, time: float):
-        super().__init__(message)
-        self.sample = sample
-        self.time = time
-
-
-class UnreachableError(WorkbenchError, ValueError):
-    """A Cartesian point lies outside the arm's workspace."""
 
 
 @dataclass(frozen=True)
@@ -260,6 +255,43 @@ class TwoLinkArm:
         c2 = math.cos(q[1])
         return np.array([[alpha + 2 * beta * c2, delta + beta * c2], [delta + beta * c2, delta]])
 
+    def bias_torques(self, q, qd) -> np.ndarray:
+        r"""The links' bias torques :math:`h(q, \dot q) = C(q, \dot q)\dot q + g(q)` (module docstring).
+
+        .. math::
+
+            h = \beta \sin q_2 \begin{bmatrix} -2\dot q_1\dot q_2 - \dot q_2^2 \\ \dot q_1^2 \end{bmatrix}
+              + g_0 \begin{bmatrix} (m_1 k_1 + m_2 l_1)\cos q_1 + m_2 k_2 \cos(q_1 + q_2) \\
+                                     m_2 k_2 \cos(q_1 + q_2) \end{bmatrix}
+
+        (Coriolis and centrifugal, then gravity; Lagrange's equations of the two links, no motor terms).
+        ``q``, ``qd`` ``(2,)`` or ``(n, 2)``; returns the same shape (N m).
+        """
+        q, qd = _joint_arrays("TwoLinkArm.bias_torques", q=q, qd=qd)
+        _, beta, _ = self.params.coefficients()
+        (m1, _, l1, k1), (m2, _, _, k2) = ((lk.mass, lk.inertia, lk.length, lk.cog) for lk in self.params.links)
+        s2 = np.sin(q[..., 1])
+        c1, c12 = np.cos(q[..., 0]), np.cos(q[..., 0] + q[..., 1])
+        w1, w2 = qd[..., 0], qd[..., 1]
+        g0 = self.params.gravity
+        h1 = beta * s2 * (-2.0 * w1 * w2 - w2**2) + g0 * ((m1 * k1 + m2 * l1) * c1 + m2 * k2 * c12)
+        h2 = beta * s2 * w1**2 + g0 * m2 * k2 * c12
+        return np.stack([h1, h2], axis=-1)
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        r"""The link torques :math:`\tau = M(q)\ddot q + h(q, \dot q)` that produce ``qdd`` at ``(q, qd)``.
+
+        The links alone (:meth:`inertia`, :meth:`bias_torques`); the joint torque the motor must deliver
+        through its gear adds :math:`N^2 (J_m \ddot q + D_m \dot q)`, i.e. :math:`\tau + N^2 J_m \ddot q +
+        N^2 D_m \dot q = N K_T i` (module docstring). Arguments ``(2,)`` or ``(n, 2)``; returns that shape.
+        """
+        q, qd, qdd = _joint_arrays("TwoLinkArm.inverse_dynamics", q=q, qd=qd, qdd=qdd)
+        alpha, beta, delta = self.params.coefficients()
+        c2 = np.cos(q[..., 1])
+        m11, m12 = alpha + 2.0 * beta * c2, delta + beta * c2
+        a1, a2 = qdd[..., 0], qdd[..., 1]
+        return np.stack([m11 * a1 + m12 * a2, m12 * a1 + delta * a2], axis=-1) + self.bias_torques(q, qd)
+
     def reflected_inertia(self, q) -> np.ndarray:
         """``diag(M(q)) / N^2 + Jm`` ``(2,)``: each joint's inertia at the motor shaft with the other joint locked."""
         return np.diag(self.inertia(q)) / self._k.N**2 + self._k.Jm
@@ -302,7 +334,7 @@ class TwoLinkArm:
         """
         owner = "TwoLinkArm.inverse_kinematics"
         if elbow not in ("down", "up"):
-            raise ValueError(f"{owner}: elbow must be 'down' or 'up'; got {elbow!r}")
+            raise ChoiceError(f"{owner}: elbow must be 'down' or 'up'; got {elbow!r}")
         p = as_real_array(owner, "p", p)
         if p.shape[-1:] != (2,):
             raise DimensionError(f"{owner}: p must have shape (..., 2); got {p.shape}")
@@ -342,7 +374,7 @@ class TwoLinkArm:
         n = self.default_substeps(T) if substeps is None else positive_int(owner, "substeps", substeps)
         fastest = max(m.Ra / m.La for m in self.motors)  # the electrical poles, about -1600 1/s
         if (T / n) * fastest > 2.0:  # RK4's real stability limit is 2.785; keep a margin for accuracy
-            raise ValueError(
+            raise OutOfRangeError(
                 f"{owner}: {n} sub-steps of {T / n * 1e3:.3g} ms are too coarse for the electrical time constant"
                 f" {1e3 / fastest:.3g} ms (RK4 needs h |lambda| < 2.785; use >= {int(np.ceil(T * fastest / 2.0))})"
             )
@@ -438,7 +470,7 @@ class TwoLinkArm:
         q = _vector(owner, "q", q, 2)
         Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
         if self.params.gravity:
-            raise ValueError(f"{owner}: with gravity, rest at q is not an equilibrium of the servo (U = Kp q)")
+            raise ArgumentError(f"{owner}: with gravity, rest at q is not an equilibrium of the servo (U = Kp q)")
         step = self.servo_step(T, Kp, Kv)
         x = ca.SX.sym("x", 6)
         u = ca.SX.sym("U", 2)
@@ -452,12 +484,24 @@ class TwoLinkArm:
             out.append(Plant.from_ss(A, B[:, [j]], C, dt=T, name=f"arm joint {j + 1} (coupled)"))
         return out
 
-    def design_gains(self, T: float, wn: float = 200.0, zeta: float = 1.2) -> tuple[np.ndarray, np.ndarray]:
-        """``(Kp, Kv)`` per joint by the rule of ``problems/suzuki_joint.toml``: the sampled closed loop of the
-        motor alone (no inductance, ``J = Jm``) at the roots of ``s^2 + 2 zeta wn s + wn^2``."""
-        s = np.roots([1.0, 2 * zeta * wn, wn**2])
-        gains = [gains_from_continuous_poles(m.with_(inertia_factor=1.0).plant(inductance=False), T, s) for m in self.motors]
+    def design_gains(self, T: float, wn: float = SUZUKI_WN, zeta: float = SUZUKI_ZETA) -> tuple[np.ndarray, np.ndarray]:
+        """``(Kp, Kv)`` per joint by Suzuki's gain rule, :func:`workbench.servo.suzuki_gains`: the sampled
+        closed loop of each motor alone (no inductance, ``J = Jm``) at ``exp(s T)`` of the roots of
+        ``s^2 + 2 zeta wn s + wn^2``."""
+        gains = [suzuki_gains(m, T, wn, zeta) for m in self.motors]
         return np.array([g[0] for g in gains]), np.array([g[1] for g in gains])
+
+
+def _joint_arrays(owner: str, **arrays) -> list[np.ndarray]:
+    """Joint quantities of shape ``(2,)`` or ``(n, 2)``, all of the same shape, finite."""
+    out = [as_real_array(owner, name, value) for name, value in arrays.items()]
+    for name, arr in zip(arrays, out, strict=True):
+        if arr.ndim not in (1, 2) or arr.shape[-1] != 2:
+            raise DimensionError(f"{owner}: {name} must have shape (2,) or (n, 2); got {arr.shape}")
+    shapes = {name: arr.shape for name, arr in zip(arrays, out, strict=True)}
+    if len(set(shapes.values())) > 1:
+        raise DimensionError(f"{owner}: the arguments must have the same shape; got {shapes}")
+    return out
 
 
 def _vector(owner: str, name: str, value, n: int) -> np.ndarray:
