@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import DimensionError, NonFiniteError
+from .exceptions import ArgumentTypeError, DimensionError, NonFiniteError, OutOfRangeError
 
 
 def _describe(value: object) -> str:
@@ -66,18 +66,22 @@ def positive_float(owner: str, name: str, value: object) -> float:
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise DimensionError(
+        raise ArgumentTypeError(
             f"{owner}: {name} must be a positive real number; got {_describe(value)}"
         ) from None
-    if not np.isfinite(x) or x <= 0:
+    if not np.isfinite(x):
         raise NonFiniteError(f"{owner}: {name} must be a finite positive number; got {x}")
+    if x <= 0:
+        raise OutOfRangeError(f"{owner}: {name} must be > 0; got {x}")
     return x
 
 
 def positive_int(owner: str, name: str, value: object) -> int:
     """A strictly positive integer (a bool is refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
-        raise DimensionError(f"{owner}: {name} must be a positive integer; got {_describe(value)}")
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ArgumentTypeError(f"{owner}: {name} must be a positive integer; got {_describe(value)}")
+    if value <= 0:
+        raise OutOfRangeError(f"{owner}: {name} must be a positive integer (>= 1); got {value}")
     return int(value)
 
 

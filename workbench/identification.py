@@ -30,21 +30,13 @@ import scipy.linalg
 import scipy.signal
 
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_float, positive_int
-from .exceptions import DimensionError, WorkbenchError
+from .exceptions import (
+    DimensionError,
+    IdentificationError,  # noqa: F401 - re-exported
+    )
 
 #: Default bound on the (column-scaled) condition number of a least-squares regressor.
 MAX_CONDITION = 1e8
-
-
-class IdentificationError(WorkbenchError, ValueError):
-    """The data do not determine the parameters: the regressor is rank deficient or ill-conditioned.
-
-    ``condition`` is the condition number of the column-scaled regressor (``inf`` when rank deficient).
-    """
-
-    def __init__(self, message: str, condition: float):
-        super().__init__(message)
-        self.condition = condition
 
 
 @dataclass(frozen=True, eq=False)

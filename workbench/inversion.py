@@ -79,7 +79,12 @@ import scipy.linalg as sla
 from scipy.interpolate import make_interp_spline
 
 from ._validation import as_real_array
-from .exceptions import DimensionError, InaccurateSolutionWarning, WorkbenchError
+from .exceptions import (
+    ArgumentTypeError,
+    DimensionError,
+    InaccurateSolutionWarning,
+    InversionError,  # noqa: F401 - re-exported
+)
 from .plants import Plant
 
 __all__ = ["InversionError", "StableInverseResult", "stable_inverse", "stable_inverse_discrete"]
@@ -93,11 +98,6 @@ AXIS_TOL = 1e-9
 BOUNDARY_TOL = 1e-6
 #: Longest tail (samples) the defaults may produce before giving up.
 MAX_TAIL_SAMPLES = 5_000_000
-
-
-class InversionError(WorkbenchError, ValueError):
-    """A plant has no bounded stable inverse (a zero on the imaginary axis or the unit circle), or
-    the inversion problem is malformed."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,7 +168,7 @@ def _fmt(z: complex) -> str:
 
 def _check_siso(plant: object, owner: str) -> Plant:
     if not isinstance(plant, Plant):
-        raise TypeError(f"{owner}: plant must be a workbench Plant; got {type(plant).__name__}")
+        raise ArgumentTypeError(f"{owner}: plant must be a workbench Plant; got {type(plant).__name__}")
     if plant.nu != 1 or plant.ny != 1:
         raise DimensionError(
             f"{owner}: stable inversion needs a SISO plant (one input, one output); got {plant.nu} input(s)"

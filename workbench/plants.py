@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from ._validation import as_real_array, check_shape, positive_float
-from .exceptions import DimensionError, ImproperError, TimeDomainError
+from ._validation import as_real_array, check_shape, positive_float, positive_int
+from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, ImproperError, TimeDomainError
 
 #: Markov parameters below this fraction of the largest one are set to zero: past a few
 #: thousand samples those of a stable plant fall into subnormal numbers, which make dense
@@ -172,7 +172,7 @@ class Plant:
         import control as ct
 
         if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
-            raise TypeError(
+            raise ArgumentTypeError(
                 f"Plant.from_control: sys must be a control.StateSpace or TransferFunction;"
                 f" got {type(sys).__name__}"
             )
@@ -264,7 +264,7 @@ class Plant:
         self.require_continuous("discretize")
         T = positive_float(self._label(), "T", T)
         if method != "zoh":
-            raise ValueError(f"{self._label()}: discretize method must be 'zoh'; got {method!r}")
+            raise ChoiceError(f"{self._label()}: discretize method must be 'zoh'; got {method!r}")
         n, m = self.nx, self.nu
         M = np.zeros((n + m, n + m))
         M[:n, :n] = self.A
@@ -312,8 +312,7 @@ class Plant:
         derivatives of the impulse response at ``t = 0+``. Values below ``MARKOV_FLUSH`` times
         the largest are set to zero (no subnormal numbers).
         """
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise DimensionError(f"{self._label()}: markov(n) needs a positive integer; got {n!r}")
+        n = positive_int(f"{self._label()}.markov", "n", n)
         h = np.empty((n, self.ny, self.nu))
         h[0] = self.D
         v = self.B.copy()

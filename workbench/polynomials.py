@@ -52,7 +52,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from ._validation import as_real_array
-from .exceptions import (
+from .exceptions import (  # noqa: F401 - re-exported
+    ConjugatePairError,
+    CoprimenessError,
     DimensionError,
     InaccurateSolutionWarning,
     NonFiniteError,
@@ -81,22 +83,6 @@ COND_WARN = 1e8
 #: Relative residual ``||h1 g1 + h2 g2 - a|| / ||a||`` above which a solution is flagged with an
 #: :class:`~workbench.exceptions.InaccurateSolutionWarning` (the placed zeros would be off).
 RESIDUAL_WARN = 1e-9
-
-
-class CoprimenessError(WorkbenchError, ValueError):
-    """``g1`` and ``g2`` share a zero, so ``h1 g1 + h2 g2 = a`` cannot be solved for every ``a``.
-
-    The message names the common zero(s); the attribute ``coprimeness`` holds the full
-    :class:`Coprimeness` diagnosis (``None`` when a polynomial was identically zero).
-    """
-
-    def __init__(self, message: str, coprimeness: Coprimeness | None = None):
-        super().__init__(message)
-        self.coprimeness = coprimeness
-
-
-class ConjugatePairError(WorkbenchError, ValueError):
-    """Complex roots that do not come in conjugate pairs cannot make a real polynomial."""
 
 
 # ----------------------------------------------------------------------------------------------

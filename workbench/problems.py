@@ -26,15 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import WorkbenchError
+from .exceptions import (
+    ProblemError,  # noqa: F401 - re-exported
+    WorkbenchError,
+)
 from .plants import Plant
 
 #: The folder of the problems shipped with the workbench (the repository's ``problems/``).
 PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"
-
-
-class ProblemError(WorkbenchError, ValueError):
-    """A problem file is malformed; the message names the file and the field."""
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import numpy as np
 import scipy.optimize as opt
 
 from ._validation import positive_int, real_gain
-from .exceptions import DimensionError, TimeDomainError, UnstableSystemError
+from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, TimeDomainError, UnstableSystemError
 from .filters import LearningFilter
 from .plants import Plant
 
@@ -78,7 +78,7 @@ def _as_rows(H) -> list[LearningFilter]:
         return [H]
     if isinstance(H, Sequence) and H and all(isinstance(h, LearningFilter) for h in H):
         return list(H)
-    raise TypeError(
+    raise ArgumentTypeError(
         "learning_criterion: H must be a LearningFilter (one row) or a list of LearningFilter"
         f" rows (square MIMO); got {type(H).__name__}"
     )
@@ -254,7 +254,7 @@ def learning_criterion(
     elif method == "grid":
         value, freq = _criterion_grid(plant, rows, positive_int("learning_criterion", "n_grid", n_grid))
     else:
-        raise ValueError(f"learning_criterion: method must be 'exact' or 'grid'; got {method!r}")
+        raise ChoiceError(f"learning_criterion: method must be 'exact' or 'grid'; got {method!r}")
     return CriterionResult(value=value, frequency=freq, satisfied=value < 1.0, form=form, method=method)
 
 

@@ -15,7 +15,14 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
-from workbench.exceptions import WorkbenchError
+from workbench.exceptions import (  # noqa: F401 - re-exported
+    ClusterError,
+    DistributedMissingError,
+    OutOfRangeError,
+    SchedulerAddressError,
+    SchedulerUnreachableError,
+    WorkbenchError,
+)
 
 T = TypeVar("T")
 
@@ -23,22 +30,6 @@ T = TypeVar("T")
 CONNECT_TIMEOUT = 5.0
 
 _INSTALL_HINT = "pip install 'workbench[cluster]'"
-
-
-class ClusterError(WorkbenchError, RuntimeError):
-    """A sweep could not run on the requested Dask cluster (the message names the scheduler)."""
-
-
-class DistributedMissingError(ClusterError, ImportError):
-    """``scheduler=`` was given but ``dask.distributed`` is not installed."""
-
-
-class SchedulerAddressError(ClusterError, ValueError):
-    """The scheduler address is malformed (unknown scheme, missing or invalid port)."""
-
-
-class SchedulerUnreachableError(ClusterError, ConnectionError):
-    """The Dask scheduler did not answer at its address within :data:`CONNECT_TIMEOUT` seconds."""
 
 
 def sweep(
@@ -91,11 +82,11 @@ def sweep(
     points = list(points)
     if scheduler is not None:
         if workers is not None and workers < 1:
-            raise ValueError(f"sweep: workers must be >= 1; got {workers}")
+            raise OutOfRangeError(f"sweep: workers must be >= 1; got {workers}")
         return _sweep_on_cluster(func, points, scheduler, progress, chunksize)
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
-        raise ValueError(f"sweep: workers must be >= 1; got {workers}")
+        raise OutOfRangeError(f"sweep: workers must be >= 1; got {workers}")
     if n == 1 or len(points) <= 1:
         it = map(func, points)
         if progress:

@@ -37,6 +37,7 @@ from workbench import (
     lift,
     vec,
 )
+from workbench.exceptions import OutOfRangeError
 from workbench.operators import optimal_filter as of
 from workbench.operators.optimal_filter import OptimalFilter, optimal_fir
 from workbench.problems import load_problem
@@ -455,7 +456,7 @@ def test_bad_inputs_raise_clear_errors():
         OptimalFilter(0, 0)
     with pytest.raises(DimensionError, match="n_grid"):
         OptimalFilter(2, 1, n_grid=1)
-    with pytest.raises(DimensionError, match="n_grid"):
+    with pytest.raises(OutOfRangeError, match="n_grid"):
         OptimalFilter(2, 1, n_grid=0)
     with pytest.raises(NonFiniteError, match="uncertainty"):
         OptimalFilter(2, 1, uncertainty=-0.1)

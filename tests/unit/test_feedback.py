@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.exceptions import DimensionError, NonFiniteError, WorkbenchError
+from workbench.exceptions import ArgumentTypeError, DimensionError, NonFiniteError, OutOfRangeError, WorkbenchError
 from workbench.simulation.feedback import AdaptiveBackstepping, BacksteppingTrial, GainError
 
 PLANTS = {2: (np.array([3.0, 7.0]), np.array([10.0, -1.0])),         # Wang and Chen, example 1
@@ -134,9 +134,10 @@ def test_bad_gains_raise(c, Gamma, error, match):
     assert isinstance(info.value, WorkbenchError) and isinstance(info.value, ValueError)
 
 
-@pytest.mark.parametrize("n", [0, -1, 1.5, True])
-def test_bad_order_raises(n):
-    with pytest.raises(DimensionError, match="n must be a positive integer"):
+@pytest.mark.parametrize(("n", "error"), [(0, OutOfRangeError), (-1, OutOfRangeError), (1.5, ArgumentTypeError),
+                                          (True, ArgumentTypeError)])
+def test_bad_order_raises(n, error):
+    with pytest.raises(error, match="n must be a positive integer"):
         AdaptiveBackstepping(n, 1.0, 1.0)
 
 

@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from workbench import DimensionError, LearningFilter, NonFiniteError, Plant, lift, vec
+from workbench.exceptions import ArgumentTypeError, OutOfRangeError
 
 DT = 0.01
 W = np.linspace(0.1, 0.99 * np.pi / DT, 31)
@@ -179,9 +180,9 @@ class TestValidation:
         with pytest.raises(DimensionError, match=r"num\[0\]"):
             LearningFilter.from_tf([[[1.0]]], [1.0], DT)
 
-    @pytest.mark.parametrize("dt", [0.0, -0.1, np.nan])
-    def test_dt(self, dt):
-        with pytest.raises(NonFiniteError, match="dt"):
+    @pytest.mark.parametrize(("dt", "error"), [(0.0, OutOfRangeError), (-0.1, OutOfRangeError), (np.nan, NonFiniteError)])
+    def test_dt(self, dt, error):
+        with pytest.raises(error, match="dt"):
             LearningFilter.from_tf([1.0], [1.0], dt)
 
     def test_apply_shape(self):
@@ -193,13 +194,13 @@ class TestValidation:
         with pytest.raises(NonFiniteError, match=r"\be\b"):
             F.apply(np.full((5, 2), np.nan))
 
-    @pytest.mark.parametrize("N", [0, -3, 2.5])
-    def test_lifted_N(self, N):
-        with pytest.raises(DimensionError, match=r"\bN\b"):
+    @pytest.mark.parametrize(("N", "error"), [(0, OutOfRangeError), (-3, OutOfRangeError), (2.5, ArgumentTypeError)])
+    def test_lifted_N(self, N, error):
+        with pytest.raises(error, match=r"\bN\b"):
             _suzuki().lifted(N)
 
     def test_impulse_response_n(self):
-        with pytest.raises(DimensionError, match=r"\bn\b"):
+        with pytest.raises(OutOfRangeError, match=r"\bn\b"):
             _suzuki().impulse_response(0)
 
 

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import workbench.lifted as wl
 from tests.strategies import stable_discrete_plants
 from workbench import DimensionError, LiftedSystem, NonFiniteError, Plant, TimeDomainError, lift, unvec, vec
+from workbench.exceptions import ArgumentTypeError, OutOfRangeError
 
 
 def _assert_rel(actual, desired, rtol=1e-10):
@@ -359,9 +360,10 @@ class TestErrors:
         with pytest.raises(TimeDomainError, match="lift"):
             lift(Plant.from_tf([1.0], [1.0, 1.0]), 10)
 
-    @pytest.mark.parametrize("N", [0, -1, 2.5, True])
-    def test_bad_N(self, N):
-        with pytest.raises(DimensionError, match=r"\bN\b"):
+    @pytest.mark.parametrize(("N", "error"), [(0, OutOfRangeError), (-1, OutOfRangeError), (2.5, ArgumentTypeError),
+                                              (True, ArgumentTypeError)])
+    def test_bad_N(self, N, error):
+        with pytest.raises(error, match=r"\bN\b"):
             lift(_plant_r(1), N)
 
     def test_bad_x0(self):

@@ -16,6 +16,7 @@ from hypothesis import given
 
 from tests.strategies import stable_discrete_plants
 from workbench import DimensionError, ImproperError, NonFiniteError, Plant, PlantZeros, TimeDomainError
+from workbench.exceptions import ArgumentTypeError, ChoiceError, OutOfRangeError
 
 W = np.logspace(-2, 2, 41)  # rad/s, continuous plants
 T = 0.05
@@ -258,9 +259,9 @@ class TestValidation:
         with pytest.raises(DimensionError, match="A"):
             Plant.from_ss("abc", [[1.0]], [[1.0]])
 
-    @pytest.mark.parametrize("dt", [0.0, -1.0, np.nan])
-    def test_bad_dt(self, dt):
-        with pytest.raises(NonFiniteError, match="dt"):
+    @pytest.mark.parametrize(("dt", "error"), [(0.0, OutOfRangeError), (-1.0, OutOfRangeError), (np.nan, NonFiniteError)])
+    def test_bad_dt(self, dt, error):
+        with pytest.raises(error, match="dt"):
             Plant.from_ss([[0.5]], [[1.0]], [[1.0]], dt=dt)
 
     def test_output_index(self):
@@ -270,10 +271,11 @@ class TestValidation:
         with pytest.raises(DimensionError, match="output index"):
             p.output(-1)
 
-    @pytest.mark.parametrize("n", [0, -1, 2.0, True])
-    def test_markov_needs_positive_int(self, n):
+    @pytest.mark.parametrize(("n", "error"), [(0, OutOfRangeError), (-1, OutOfRangeError), (2.0, ArgumentTypeError),
+                                              (True, ArgumentTypeError)])
+    def test_markov_needs_positive_int(self, n, error):
         p = Plant.from_ss([[0.5]], [[1.0]], [[1.0]], dt=1.0)
-        with pytest.raises(DimensionError, match="markov"):
+        with pytest.raises(error, match="markov"):
             p.markov(n)
 
     def test_frequency_response_w(self):
@@ -340,11 +342,11 @@ class TestDiscretize:
 
     def test_bad_period_and_method(self):
         p = Plant.from_tf([1.0], [1.0, 1.0])
-        with pytest.raises(NonFiniteError, match=r"\bT\b"):
+        with pytest.raises(OutOfRangeError, match=r"\bT\b"):
             p.discretize(-0.1)
         with pytest.raises(NonFiniteError, match=r"\bT\b"):
             p.discretize(np.nan)
-        with pytest.raises(ValueError, match="method"):
+        with pytest.raises(ChoiceError, match="method"):
             p.discretize(0.1, method="tustin")
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, OutOfRangeError
 from ..plants import Plant
 
 
@@ -59,9 +59,9 @@ class AdaptiveSettings:
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha <= 1.0:
-            raise ValueError(f"AdaptiveSettings: the forgetting factor alpha must be in (0, 1]; got {self.alpha}")
+            raise OutOfRangeError(f"AdaptiveSettings: the forgetting factor alpha must be in (0, 1]; got {self.alpha}")
         if not (self.dt > 0 and self.lam > 0 and self.Gamma > 0 and all(c > 0 for c in self.c)):
-            raise ValueError("AdaptiveSettings: dt, lam, Gamma and every c_i must be positive")
+            raise OutOfRangeError("AdaptiveSettings: dt, lam, Gamma and every c_i must be positive")
         memory_factor(self.memory, 1)  # refuse a bad memory factor before any trial runs
 
 
@@ -84,7 +84,7 @@ def memory_factor(memory: str | float, k: int) -> float:
         return k / (k + 1.0)
     d = float(memory)
     if not 0.0 <= d < 1.0:
-        raise ValueError(f"memory factor d_k must be in [0, 1); got {memory}")
+        raise OutOfRangeError(f"memory factor d_k must be in [0, 1); got {memory}")
     return d
 
 

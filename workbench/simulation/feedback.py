@@ -68,22 +68,9 @@ import casadi as ca
 import numpy as np
 
 from .._validation import as_real_array, as_trial_signal, check_shape, first_non_finite, positive_int
-from ..exceptions import DimensionError, WorkbenchError
+from ..exceptions import BacksteppingDivergenceError, DimensionError, GainError, WorkbenchError  # noqa: F401 - re-exported
 
 __all__ = ["AdaptiveBackstepping", "BacksteppingDivergenceError", "BacksteppingTrial", "GainError"]
-
-
-class GainError(WorkbenchError, ValueError):
-    """A controller gain is outside its admissible set (``c_i <= 0``, ``Gamma`` not symmetric positive definite)."""
-
-
-class BacksteppingDivergenceError(WorkbenchError, RuntimeError):
-    """The closed-loop simulation produced non-finite values; ``sample`` is the first such sample index."""
-
-    def __init__(self, message: str, sample: int, time: float):
-        super().__init__(message)
-        self.sample = sample
-        self.time = time
 
 
 @dataclass(frozen=True, eq=False)

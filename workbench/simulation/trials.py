@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_real_array, as_trial_signal, positive_int
-from ..exceptions import LearningDivergenceWarning, NotDesignedError
+from ..exceptions import ArgumentTypeError, LearningDivergenceWarning, NotDesignedError
 from ..lifted import LiftedSystem, lift
 from ..operators.base import LearningOperator
 from ..plants import Plant
@@ -114,11 +114,11 @@ def run_trials(
     owner = "run_trials"
     if isinstance(system, Plant):
         if callable(reference):
-            raise TypeError(f"{owner}: with a Plant, reference must be an array (its length is N)")
+            raise ArgumentTypeError(f"{owner}: with a Plant, reference must be an array (its length is N)")
         ref_arr = as_real_array(owner, "reference", reference)
         system = lift(system, ref_arr.shape[0])
     if not isinstance(system, LiftedSystem):
-        raise TypeError(f"{owner}: system must be a LiftedSystem or a sampled Plant; got {type(system).__name__}")
+        raise ArgumentTypeError(f"{owner}: system must be a LiftedSystem or a sampled Plant; got {type(system).__name__}")
     lifted = system
     n_trials = positive_int(owner, "n_trials", n_trials)
     N, nu, ny, nx = lifted.N, lifted.nu, lifted.ny, lifted.plant.nx
