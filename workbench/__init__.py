@@ -54,40 +54,71 @@ problems.load_problem     a problem file (TOML) with the source of every value
 reporting.Report          report.md, figures and numbers.json with solver versions
 """
 
-from . import convex, exceptions, operators, signals, stability
-from .convex import Bounds, InputBounds, KKTCertificate
-from .exceptions import (
-    DimensionError,
-    ImproperError,
-    InaccurateSolutionWarning,
-    InfeasibleError,
-    LearningDivergenceWarning,
-    NonFiniteError,
-    NotDesignedError,
-    SolverFailure,
-    TimeDomainError,
-    UnstableSystemError,
-    WorkbenchError,
-    WorkbenchWarning,
-)
-from .filters import LearningFilter
-from .lifted import LiftedSystem, lift, unvec, vec
-from .operators import (
-    Arimoto,
-    DType,
-    KimBien,
-    LearningOperator,
-    ModelInverse,
-    NormOptimal,
-    OptimalFilter,
-    PDType,
-    PType,
-)
-from .plants import Plant, PlantZeros
-from .simulation import History, run_trials
-from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
+from typing import TYPE_CHECKING
 
-__version__ = "0.1.0"
+from ._lazy import attach as _attach
+from ._version import __version__ as __version__
+
+# Every public name and the submodule that defines it ("" for a submodule itself). Nothing is
+# imported here: a name's module loads when the name is first used (PEP 562, ``_lazy``), so
+# ``import workbench`` does not pull in casadi, cvxpy, scipy.signal, matplotlib or python-control.
+_LAZY = {
+    # submodules
+    "convex": "", "exceptions": "", "operators": "", "signals": "", "stability": "",
+    # plants and trials
+    "Plant": "plants", "PlantZeros": "plants",
+    "LiftedSystem": "lifted", "lift": "lifted", "unvec": "lifted", "vec": "lifted",
+    "LearningFilter": "filters",
+    # learning operators and their programmes
+    "Arimoto": "operators", "DType": "operators", "KimBien": "operators", "LearningOperator": "operators",
+    "ModelInverse": "operators", "NormOptimal": "operators", "OptimalFilter": "operators",
+    "PDType": "operators", "PType": "operators",
+    "Bounds": "convex", "InputBounds": "convex", "KKTCertificate": "convex",
+    # stability and trials
+    "kim_bien_conditions": "stability", "learning_criterion": "stability", "lifted_criteria": "stability",
+    "History": "simulation", "run_trials": "simulation",
+    # errors and warnings
+    "DimensionError": "exceptions", "ImproperError": "exceptions", "InaccurateSolutionWarning": "exceptions",
+    "InfeasibleError": "exceptions", "LearningDivergenceWarning": "exceptions", "NonFiniteError": "exceptions",
+    "NotDesignedError": "exceptions", "SolverFailure": "exceptions", "TimeDomainError": "exceptions",
+    "UnstableSystemError": "exceptions", "WorkbenchError": "exceptions", "WorkbenchWarning": "exceptions",
+}
+
+__getattr__, __dir__ = _attach(__name__, _LAZY)
+
+if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
+    from . import convex, exceptions, operators, signals, stability
+    from .convex import Bounds, InputBounds, KKTCertificate
+    from .exceptions import (
+        DimensionError,
+        ImproperError,
+        InaccurateSolutionWarning,
+        InfeasibleError,
+        LearningDivergenceWarning,
+        NonFiniteError,
+        NotDesignedError,
+        SolverFailure,
+        TimeDomainError,
+        UnstableSystemError,
+        WorkbenchError,
+        WorkbenchWarning,
+    )
+    from .filters import LearningFilter
+    from .lifted import LiftedSystem, lift, unvec, vec
+    from .operators import (
+        Arimoto,
+        DType,
+        KimBien,
+        LearningOperator,
+        ModelInverse,
+        NormOptimal,
+        OptimalFilter,
+        PDType,
+        PType,
+    )
+    from .plants import Plant, PlantZeros
+    from .simulation import History, run_trials
+    from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
 
 __all__ = [
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",

@@ -332,6 +332,9 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="workbench", description=__doc__.split("\n\n")[0],
                                  epilog="exit codes: 0 done, 1 an expected value not met, 2 bad input, 3 numerical failure",
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    from ._version import __version__
+
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the problems and reports there are")
     c = sub.add_parser("check", help="the stability criteria of a problem's designs")

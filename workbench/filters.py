@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.signal as sig
 
 from ._validation import as_real_array, as_trial_signal, positive_float, positive_int
 from .exceptions import DimensionError
@@ -177,6 +176,8 @@ class LearningFilter:
         n = positive_int("LearningFilter", "n", n)
         imp = np.zeros(n)
         imp[0] = 1.0
+        import scipy.signal as sig  # on first use: scipy.signal takes longer to import than numpy and scipy.linalg
+
         return np.stack([sig.lfilter(b, a, imp) for b, a in self._causal_coefficients()], axis=1)
 
     def lifted(self, N: int, shift: int = 0) -> np.ndarray:
@@ -207,6 +208,8 @@ class LearningFilter:
         N = e_arr.shape[0] if e_arr.ndim else 0
         e_arr = as_trial_signal("LearningFilter.apply", "e", e_arr, N, self.channels)
         m = self.lead - int(shift)
+        import scipy.signal as sig  # on first use, as in impulse_response
+
         out = np.zeros(N)
         for j, (b, a) in enumerate(self._causal_coefficients()):
             if m >= 0:

@@ -32,8 +32,9 @@ from .exceptions import (
 )
 from .plants import Plant
 
-#: The folder of the problems shipped with the workbench (the repository's ``problems/``).
-PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"
+#: The folder of the problems shipped with the workbench: the repository's ``problems/`` in the clone,
+#: the wheel's copy once installed (:func:`workbench._resources.problems_dir`).
+PROBLEMS_DIR = __import__("workbench._resources", fromlist=["problems_dir"]).problems_dir()
 
 
 @dataclass(frozen=True)

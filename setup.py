@@ -1,0 +1,48 @@
+"""Build hook: the wheel carries a copy of the problem files.
+
+The metadata lives in ``pyproject.toml``; this file only extends ``build_py`` so that
+``problems/*.toml`` and ``problems/README.md`` (the source, at the top of the repository) are copied
+into ``workbench/_problems/`` of the build. ``workbench._resources.problems_dir`` reads that copy in
+an installed wheel and the source in the clone. Editable installs copy nothing (they read the source).
+"""
+
+from pathlib import Path
+
+from setuptools import setup
+from setuptools.command.build_py import build_py as _build_py
+
+_ROOT = Path(__file__).resolve().parent
+_TARGET = Path("workbench") / "_problems"
+
+
+def _problem_files() -> list[Path]:
+    """The problem files to ship: ``problems/*.toml`` and the schema ``problems/README.md``."""
+    src = _ROOT / "problems"
+    files = sorted(src.glob("*.toml"))
+    readme = src / "README.md"
+    if not files or not readme.is_file():
+        raise FileNotFoundError(f"setup.py: expected problems/*.toml and problems/README.md in {src}; "
+                                f"found {[p.name for p in files]} and README.md {'present' if readme.is_file() else 'absent'}")
+    return [*files, readme]
+
+
+class build_py(_build_py):
+    """``build_py`` that also copies the problem files into ``workbench/_problems/``."""
+
+    def run(self) -> None:
+        super().run()
+        if getattr(self, "editable_mode", False):
+            return
+        target = Path(self.build_lib) / _TARGET
+        self.mkpath(str(target))
+        for src in _problem_files():
+            self.copy_file(str(src), str(target / src.name))
+
+    def get_outputs(self, include_bytecode: bool = True) -> list[str]:
+        outputs = super().get_outputs(include_bytecode)
+        if getattr(self, "editable_mode", False):
+            return outputs
+        return [*outputs, *(str(Path(self.build_lib) / _TARGET / p.name) for p in _problem_files())]
+
+
+setup(cmdclass={"build_py": build_py})
