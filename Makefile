@@ -5,17 +5,21 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: report test lint clean
+.PHONY: report test lint wheel clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
-$(STAMP): pyproject.toml | $(PY)
+# The distribution was called `workbench` before it became `ilc-workbench`: an old .venv drops that
+# record first, so that one distribution owns the package.
+$(STAMP): pyproject.toml setup.py | $(PY)
+	$(PY) -m pip uninstall --quiet --yes workbench 2>/dev/null || true
 	$(PY) -m pip install --quiet -e .
 	touch $@
 
-$(STAMP_DEV): pyproject.toml | $(PY)
+$(STAMP_DEV): pyproject.toml setup.py | $(PY)
+	$(PY) -m pip uninstall --quiet --yes workbench 2>/dev/null || true
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $@ $(STAMP)
 
@@ -30,5 +34,10 @@ test: $(STAMP_DEV)
 lint: $(STAMP_DEV)
 	$(VENV)/bin/ruff check workbench tests reports benchmarks
 
+## make wheel: the wheel (with the problem files) into dist/
+wheel: $(STAMP_DEV)
+	rm -rf build  # a stale build/lib would put deleted modules in the wheel
+	$(PY) -m pip wheel . --no-deps --no-build-isolation -w dist
+
 clean:
-	rm -rf reports/out .pytest_cache
+	rm -rf reports/out .pytest_cache build dist

@@ -39,8 +39,10 @@ _PACKAGES = ("workbench", "numpy", "scipy", "control", "slycot", "cvxpy", "clara
 
 def versions() -> dict[str, str]:
     """Versions of Python and of the packages the numbers depend on."""
-    out = {"python": platform.python_version()}
-    for name in _PACKAGES:
+    from ._version import __version__  # the code that ran (the distribution is called ilc-workbench)
+
+    out = {"python": platform.python_version(), "workbench": __version__}
+    for name in _PACKAGES[1:]:
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
