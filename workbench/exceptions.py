@@ -21,6 +21,7 @@ ArgumentError               ValueError                      an argument's value 
   ProblemError              ValueError                      a malformed problem file
 ArgumentTypeError           TypeError                       an argument of the wrong type
 NotDesignedError            RuntimeError                    an operator used before ``design``
+CapabilityError             TypeError                       asked for what an operator's tags deny
 SolverFailure               RuntimeError                    a solver without an optimum
   InfeasibleError                                           constraints that cannot hold together
 ==========================  ==============================  =====================================
@@ -31,7 +32,8 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "ArgumentError", "ArgumentTypeError", "ArmDivergenceError", "BacksteppingDivergenceError", "ChoiceError",
+    "ArgumentError", "ArgumentTypeError", "ArmDivergenceError", "BacksteppingDivergenceError", "CapabilityError",
+    "ChoiceError",
     "ClusterError", "ConjugatePairError", "CoprimenessError", "DimensionError", "DistributedMissingError",
     "GainError", "IdentificationError", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InversionError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
@@ -134,6 +136,11 @@ class UnreachableError(ArgumentError):
 # ---------------------------------------------------------------------------- state and numerics
 class NotDesignedError(WorkbenchError, RuntimeError):
     """A learning operator was used before ``design()`` was called."""
+
+
+class CapabilityError(WorkbenchError, TypeError):
+    """An operator was asked for what its tags say it does not have (lifted matrices of a nonlinear
+    law, the learning filter of a programme, ...); the message names the tag."""
 
 
 class SolverFailure(WorkbenchError, RuntimeError):
