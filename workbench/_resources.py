@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .exceptions import WorkbenchError
 
-__all__ = ["problems_dir"]
+__all__ = ["problems_dir", "reports_out_dir"]
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -54,3 +54,19 @@ def problems_dir() -> Path:
         f"repository's problems/ beside {_PACKAGE} (a clone); reinstall with `pip install ilc-workbench` "
         f"or `pip install .` from the clone"
     )
+
+
+def reports_out_dir() -> Path:
+    """Where reports go unless told otherwise.
+
+    Returns
+    -------
+    Path
+        The repository's ``reports/out`` when running from the clone; otherwise ``reports/out``
+        relative to the working directory (an installed workbench never writes into its own
+        installation).
+    """
+    clone = _clone_problems()
+    if clone is not None:
+        return clone.parent / "reports" / "out"
+    return Path("reports") / "out"

@@ -28,6 +28,10 @@ import numpy as np
 from .exceptions import WorkbenchError
 from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, validate_schema
 
+__all__ = [
+    "EXIT_FAILED", "EXIT_INPUT", "EXIT_NUMERICAL", "EXIT_OK", "main", "parser", "sweep_point",
+]
+
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_NUMERICAL = 0, 1, 2, 3
 REPO = PROBLEMS_DIR.parent
 

@@ -47,13 +47,21 @@ import scipy.sparse as sp
 
 from ._validation import as_real_array
 from .exceptions import (
+    ArgumentError,
+    ChoiceError,
     DimensionError,
     InaccurateSolutionWarning,
     InfeasibleError,
     NonFiniteError,
+    OutOfRangeError,
     SolverFailure,
-    WorkbenchError,
 )
+
+__all__ = [
+    "BandedKKT", "Bounds", "Certificate", "ConstraintFamily", "ConvexProgramme", "InputBounds", "KKTCertificate",
+    "QuadraticProgramme", "SOCPCertificate", "Solution", "block_diagonal", "block_sqrt", "block_weights",
+    "check_status", "kkt_certificate", "lifted_programme",
+]
 
 Matrix = np.ndarray | sp.spmatrix | sp.sparray
 
@@ -99,7 +107,7 @@ def block_weights(owner: str, name: str, W, N: int, width: int, definite: bool) 
     if np.any(bad):
         i = int(np.argmax(bad))
         kind = "positive definite" if definite else "positive semidefinite"
-        raise DimensionError(
+        raise OutOfRangeError(
             f"{owner}: {name} must be {kind}; the block of sample {i} has eigenvalue {eig[i].min():.3g}"
         )
     return np.ascontiguousarray(blocks, dtype=float)
@@ -271,7 +279,10 @@ def lifted_programme(
     plant = lifted.plant
     N, r, nu, ny, nx = lifted.N, lifted.r, plant.nu, plant.ny, plant.nx
     if time_varying is not None and formulation != "sparse":
-        raise ValueError("lifted_programme: a time-varying model needs the sparse formulation")
+        raise ArgumentError(
+            f"lifted_programme: time_varying needs formulation 'sparse' (a time-varying model has no dense G here);"
+            f" got {formulation!r}"
+        )
     if formulation == "dense":
         Y: Matrix = lifted.G
         Eu: Matrix = sp.identity(N * nu, format="csr")
@@ -325,7 +336,7 @@ def lifted_programme(
         z_time = np.concatenate([np.repeat(np.arange(N), nu), np.repeat(np.arange(1, T + 1), nx)])
         eq_time = np.repeat(np.arange(T), nx)
     else:
-        raise ValueError(f"lifted_programme: formulation must be 'dense' or 'sparse'; got {formulation!r}")
+        raise ChoiceError(f"lifted_programme: formulation must be 'dense' or 'sparse'; got {formulation!r}")
 
     Qh = block_diagonal(block_sqrt(Q))
     Rh = block_diagonal(block_sqrt(R))
@@ -643,7 +654,7 @@ class BandedKKT:
 
     def __init__(self, qp: QuadraticProgramme) -> None:
         if qp.families:
-            raise WorkbenchError("BandedKKT: only for a programme without inequality constraints")
+            raise ArgumentError(f"BandedKKT: qp must have no inequality constraints; it has {len(qp.families)} families")
         t0 = time.perf_counter()
         self.qp = qp
         n = qp.n

@@ -27,6 +27,11 @@ from ._validation import as_real_array, as_trial_signal, positive_float, positiv
 from .exceptions import DimensionError
 from .plants import Plant
 
+__all__ = [
+    "LearningFilter",
+]
+
+
 
 def _poly(owner: str, name: str, p) -> np.ndarray:
     a = np.trim_zeros(as_real_array(owner, name, p, ndim=1), "f")

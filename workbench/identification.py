@@ -35,6 +35,11 @@ from .exceptions import (
     IdentificationError,  # noqa: F401 - re-exported
     )
 
+__all__ = [
+    "MAX_CONDITION", "ChainEstimate", "IdentificationError", "estimate_chain", "estimate_markov",
+    "estimate_output_map", "first_order_filter",
+]
+
 #: Default bound on the (column-scaled) condition number of a least-squares regressor.
 MAX_CONDITION = 1e8
 

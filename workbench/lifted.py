@@ -26,6 +26,10 @@ import numpy as np
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_int
 from .plants import Plant
 
+__all__ = [
+    "DENSE_LIMIT", "LiftedSystem", "block_toeplitz", "lift", "unvec", "vec",
+]
+
 #: Trials longer than this are applied by state-space simulation instead of the dense ``G``.
 DENSE_LIMIT = 4000
 

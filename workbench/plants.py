@@ -24,6 +24,10 @@ import scipy.linalg as sla
 from ._validation import as_real_array, check_shape, positive_float, positive_int
 from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, ImproperError, TimeDomainError
 
+__all__ = [
+    "MARKOV_FLUSH", "Plant", "PlantZeros", "SimulationResult",
+]
+
 #: Markov parameters below this fraction of the largest one are set to zero: past a few
 #: thousand samples those of a stable plant fall into subnormal numbers, which make dense
 #: linear algebra several times slower and carry no information.

@@ -31,8 +31,13 @@ from markdown.extensions import Extension
 from markdown.preprocessors import Preprocessor
 from markdown.treeprocessors import Treeprocessor
 
-#: Where reports go unless told otherwise (the repository's ``reports/out``).
-OUT_DIR = Path(__file__).resolve().parent.parent / "reports" / "out"
+__all__ = [
+    "OUT_DIR", "Report", "markdown_table", "render_html", "versions", "write_index",
+]
+
+#: Where reports go unless told otherwise: the repository's ``reports/out`` in the clone, ``reports/out``
+#: in the working directory once installed (:func:`workbench._resources.reports_out_dir`).
+OUT_DIR = __import__("workbench._resources", fromlist=["reports_out_dir"]).reports_out_dir()
 
 _PACKAGES = ("workbench", "numpy", "scipy", "control", "slycot", "cvxpy", "clarabel", "casadi", "matplotlib")
 

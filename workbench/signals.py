@@ -14,6 +14,10 @@ import numpy as np
 
 from ._validation import as_real_array, positive_float, positive_int
 
+__all__ = [
+    "HeldNoise", "SignalGenerator", "Sinusoid", "WhiteNoise", "integral_abs", "polynomial",
+]
+
 SignalGenerator = Callable[[int, np.random.Generator, tuple[int, int]], np.ndarray]
 
 

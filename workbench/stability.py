@@ -37,6 +37,11 @@ from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, TimeDoma
 from .filters import LearningFilter
 from .plants import Plant
 
+__all__ = [
+    "CriterionResult", "KimBienConditions", "LiftedCriteria", "criterion_response", "kim_bien_conditions",
+    "learning_criterion", "lifted_criteria", "unstable_zero_bound",
+]
+
 # --------------------------------------------------------------------------- H-infinity criterion
 
 

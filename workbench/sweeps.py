@@ -2,7 +2,7 @@
 
 ``sweep(func, points)`` evaluates a picklable function at every point and returns the results
 in the order of the points, whether it ran in one process, several, or on the workers of a
-Dask cluster (``scheduler="tcp://host:8786"``; needs ``pip install 'workbench[cluster]'``).
+Dask cluster (``scheduler="tcp://host:8786"``; needs ``pip install 'ilc-workbench[cluster]'``).
 """
 
 from __future__ import annotations
@@ -24,12 +24,17 @@ from workbench.exceptions import (  # noqa: F401 - re-exported
     WorkbenchError,
 )
 
+__all__ = [
+    "CONNECT_TIMEOUT", "ClusterError", "DistributedMissingError", "SchedulerAddressError",
+    "SchedulerUnreachableError", "sweep",
+]
+
 T = TypeVar("T")
 
 #: Seconds to wait for a Dask scheduler to answer before :class:`SchedulerUnreachableError`.
 CONNECT_TIMEOUT = 5.0
 
-_INSTALL_HINT = "pip install 'workbench[cluster]'"
+_INSTALL_HINT = "pip install 'ilc-workbench[cluster]'"
 
 
 def sweep(

@@ -1,7 +1,7 @@
 """Sweeps: the local pool and a Dask cluster give ``[func(p) for p in points]``, in order.
 
 The Dask tests run a two-process ``LocalCluster`` on loopback; they are skipped when
-``dask.distributed`` is not installed (``pip install 'workbench[cluster]'``).
+``dask.distributed`` is not installed (``pip install 'ilc-workbench[cluster]'``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from workbench.sweeps import (
 
 HAS_DISTRIBUTED = importlib.util.find_spec("distributed") is not None
 needs_distributed = pytest.mark.skipif(
-    not HAS_DISTRIBUTED, reason="dask.distributed is not installed (pip install 'workbench[cluster]')"
+    not HAS_DISTRIBUTED, reason="dask.distributed is not installed (pip install 'ilc-workbench[cluster]')"
 )
 
 H = 0.005  # a coarse Kim-Bien grid (200 samples) keeps a point at a few milliseconds
@@ -160,7 +160,7 @@ def test_malformed_address(address):
 
 def test_missing_distributed_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # makes ``import distributed`` fail
-    with pytest.raises(DistributedMissingError, match=r"pip install 'workbench\[cluster\]'") as info:
+    with pytest.raises(DistributedMissingError, match=r"pip install 'ilc-workbench\[cluster\]'") as info:
         sweep(abs, [1, 2], scheduler="tcp://127.0.0.1:8786")
     assert "tcp://127.0.0.1:8786" in str(info.value)
     assert isinstance(info.value, WorkbenchError) and isinstance(info.value, ImportError)

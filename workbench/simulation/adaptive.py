@@ -31,6 +31,11 @@ import numpy as np
 from ..exceptions import DimensionError, OutOfRangeError
 from ..plants import Plant
 
+__all__ = [
+    "AdaptiveSettings", "TrialRecord", "adaptive_learning", "chain_plant", "memory_factor",
+]
+
+
 
 def chain_plant(a, C, name: str = "") -> Plant:
     """The continuous chain-of-integrators plant :math:`(a, C)` of Wang and Chen's Sigma_2."""

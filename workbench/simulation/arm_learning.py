@@ -22,6 +22,11 @@ from ..exceptions import DimensionError, WorkbenchError
 from ..filters import LearningFilter
 from ..operators.base import LearningOperator
 
+__all__ = [
+    "ArmLearningHistory", "ArmTask", "GaussNewtonILC", "JointLaw", "circle_task", "learn_on_arm",
+]
+
+
 
 @dataclass(frozen=True)
 class ArmTask:
