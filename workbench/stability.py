@@ -30,7 +30,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize as opt
 
 from ._validation import positive_int, real_gain
 from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, TimeDomainError, UnstableSystemError
@@ -204,6 +203,8 @@ def _criterion_grid(
     plant: Plant, rows: list[LearningFilter], n_grid: int, refine: int = 5
 ) -> tuple[float, float]:
     """Dense grid on ``[0, pi/T]``, then bounded scalar maximisation around the highest peaks."""
+    import scipy.optimize as opt  # on first use: ``import workbench`` does not load scipy.optimize
+
     w_n = np.pi / plant.dt
     w = np.linspace(0.0, w_n, n_grid)
     f = criterion_response(plant, rows, w)
@@ -444,6 +445,8 @@ def kim_bien_conditions(
     if h0 + h1 == 0.0:
         return KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "any", np.nan, True)
     target = (1.0 - rho) / (h0 + h1)
+    import scipy.optimize as opt  # on first use, as in _criterion_grid
+
     if time == "continuous":
         g = lambda x: cond.factor(x) - target  # noqa: E731 - decreasing in x
         lo, hi = a - 1.0, a + 1.0
