@@ -1,4 +1,4 @@
-"""The command line: ``workbench list | check | run | report | sweep`` (also ``python -m workbench``).
+"""The command line: ``workbench list | check | run | report | sweep | schema`` (also ``python -m workbench``).
 
 Exit codes, for scripts:
 
@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import WorkbenchError
-from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, validate_schema
+from .exceptions import OutOfRangeError, WorkbenchError
+from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, parse_problem
 
 __all__ = [
     "EXIT_FAILED", "EXIT_INPUT", "EXIT_NUMERICAL", "EXIT_OK", "main", "parser", "sweep_point",
@@ -149,14 +149,20 @@ def cmd_check(args) -> int:
 
 # ---------------------------------------------------------------------------- run
 def cmd_run(args) -> int:
-    from .designs import design_cases, run_case, sampling_periods
+    """Run the trials of a problem's designs (periods, trial counts and laws from the typed problem)."""
+    from .designs import design_cases, run_case
 
     problem = load_problem(args.problem)
-    if args.T is not None and not any(abs(args.T - T) <= 1e-12 * T for T in sampling_periods(problem)):
-        raise ProblemError(f"{problem.path}: --T {args.T} is not one of the problem's periods {sampling_periods(problem)}")
-    n = args.trials or int(problem.get("trial.n_trials", 10))
+    T = None
+    if args.T is not None:
+        T = next((t for t in problem.periods if abs(args.T - t) <= 1e-12 * t), None)
+        if T is None:
+            raise ProblemError(f"{problem.path}: --T {args.T} is not one of the problem's periods {problem.periods}")
+    if args.trials is not None and args.trials < 1:
+        raise OutOfRangeError(f"workbench run: --trials must be a positive integer; got {args.trials}")
+    n = args.trials or problem.n_trials
     out = []
-    for case in design_cases(problem, T=args.T, design=args.design):
+    for case in design_cases(problem, T=T, design=args.design):
         h = run_case(case, n, progress=_progress(args))
         out.append({"design": case.name, "T": case.T, "N": case.lifted.N, "sup_error": h.sup_error.tolist(),
                     "l2_error": h.l2_error.tolist(), "diverged_at": h.diverged_at})
@@ -223,15 +229,17 @@ def _parse_grid(specs: list[str]) -> dict[str, list[float]]:
 
 
 def with_overrides(problem: Problem, overrides: dict[str, float]) -> Problem:
-    """A copy of ``problem`` with numeric fields replaced (``table.key`` or ``design.NAME.param``), re-validated."""
+    """A copy of ``problem`` with numeric fields replaced (``table.key`` or ``design.NAME.param``, the file's
+    keys), parsed again into a typed problem (:func:`workbench.problems.parse_problem`: every check of a load)."""
     data = copy.deepcopy(dict(problem.data))
     for field, value in overrides.items():
         parts = field.split(".")
-        if parts[0] == "design" and len(parts) == 3:
-            node = next((d for d in data.get("design", []) if d.get("name") == parts[1]), None)
+        if parts[0] == "design" and len(parts) >= 3:
+            name = ".".join(parts[1:-1])  # a design's name may hold dots
+            node = next((d for d in data.get("design", []) if d.get("name") == name), None)
             if node is None:
-                raise ProblemError(f"{problem.path}: --grid {field}: no design named {parts[1]!r}")
-            key = parts[2]
+                raise ProblemError(f"{problem.path}: --grid {field}: no design named {name!r}")
+            key = parts[-1]
         else:
             node = data
             for p in parts[:-1]:
@@ -243,8 +251,7 @@ def with_overrides(problem: Problem, overrides: dict[str, float]) -> Problem:
         if old is None or isinstance(old, (bool, str)) or not isinstance(old, (int, float)):
             raise ProblemError(f"{problem.path}: --grid {field}: not a numeric field of the problem (found {old!r})")
         node[key] = int(value) if isinstance(old, int) and float(value).is_integer() else float(value)
-    validate_schema(problem.path, data)
-    return Problem(name=problem.name, path=problem.path, data=data, sources=problem.sources, expected=problem.expected)
+    return parse_problem(problem.path, data)
 
 
 def sweep_point(task: tuple[str, dict[str, float], int]) -> list[dict]:
@@ -255,7 +262,7 @@ def sweep_point(task: tuple[str, dict[str, float], int]) -> list[dict]:
     rows = []
     try:
         problem = with_overrides(load_problem(path), overrides)
-        n = n_trials or int(problem.get("trial.n_trials", 10))  # an overridden n_trials counts
+        n = n_trials or problem.n_trials  # an overridden n_trials counts
         cases = design_cases(problem)
     except WorkbenchError as exc:  # one bad point must not lose the others
         return [{**overrides, "design": None, "point_error": str(exc)}]
@@ -331,6 +338,16 @@ def _heat_maps(out: Path, rows: list[dict], fields: list[str], grid: dict[str, l
     plt.close(fig)
 
 
+# ---------------------------------------------------------------------------- schema
+def cmd_schema(args) -> int:
+    """Print the JSON Schema of problem files, generated from the operator registry (``problems/schema.json``
+    is this output); ``--markdown``: the table of ``[[design]]`` kinds and parameters (``problems/README.md``)."""
+    from .problems import design_kinds_markdown, json_schema_text
+
+    print(design_kinds_markdown() if args.markdown else json_schema_text(), end="")
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------------------- main
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="workbench", description=__doc__.split("\n\n")[0],
@@ -365,10 +382,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--metric", default="final_sup_error", help="heat-map metric (a column of the table)")
     s.add_argument("--out")
     s.add_argument("--quiet", action="store_true")
+    sc = sub.add_parser("schema", help="the JSON Schema of problem files (problems/schema.json), or --markdown")
+    sc.add_argument("--markdown", action="store_true", help="the table of design kinds and their parameters instead")
     return ap
 
 
-COMMANDS = {"list": cmd_list, "check": cmd_check, "run": cmd_run, "report": cmd_report, "sweep": cmd_sweep}
+COMMANDS = {"list": cmd_list, "check": cmd_check, "run": cmd_run, "report": cmd_report, "sweep": cmd_sweep,
+            "schema": cmd_schema}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,19 +2,23 @@ r"""Designs declared in a problem file: build, check and run them (what ``workbe
 and the generic report do).
 
 A problem with ``[[design]]`` entries (``problems/README.md``) names a plant, sampling periods, a
-trial and a reference; every design is built at every period, designed on the lifted trial, and
-checked by the criteria that apply to it:
+trial and a reference; what they give (periods, sampled plants, trial lengths, references, the laws)
+is derived once, by :class:`workbench.problems.Problem`; the functions here of the same names are thin
+wrappers kept for their callers. Every design is built from the operator registry
+(``registry.create(kind, **params)``) at every period, designed on the lifted trial with the reference
+(``design(lifted, reference)``), and checked by the criteria its declared tags (``op.tags()``) say apply:
 
-* Suzuki et al.'s :math:`\sup_\omega |1 - H G| < 1` (exact H-infinity norm) for a law that is a
-  learning filter :math:`H(z)`;
-* the spectral radius and the induced norm of the lifted error map :math:`I - G L_0` (with the
-  two-trial companion for Kim and Bien) for every law with lifted matrices;
-* for a constrained norm-optimal law neither applies (it is not linear): its monotone decrease on
-  the model is its theory, and ``run`` shows it.
+* ``learning_filter`` (one-trial laws): Suzuki et al.'s :math:`\sup_\omega |1 - H G| < 1` (exact
+  H-infinity norm) of the law's filter :math:`H(z)`, ``filter_``;
+* ``linear``: the spectral radius and the induced norm of the lifted error map :math:`I - G L_0` (with
+  the two-trial companion for Kim and Bien) from the law's ``lifted_matrices()``;
+* neither (e.g. a constrained norm-optimal law, not linear): its monotone decrease on the model is its
+  theory, and ``run`` shows it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,12 +27,16 @@ import numpy as np
 from .exceptions import WorkbenchError
 from .filters import LearningFilter
 from .lifted import LiftedSystem, lift
-from .operators import DType, KimBien, ModelInverse, NormOptimal, OptimalFilter, PDType, PType
 from .operators.base import LearningOperator
 from .plants import Plant
-from .problems import Problem, ProblemError
+from .problems import DesignSpec, Problem, ProblemError, build_design
 from .simulation import History, run_trials
 from .stability import learning_criterion, lifted_criteria
+
+__all__ = [
+    "DesignCase", "FilterOperator", "build_operator", "check_case", "design_cases", "reference_signal", "run_case",
+    "sampled_plant", "sampling_periods", "trial_length",
+]
 
 
 class FilterOperator(LearningOperator):
@@ -53,69 +61,30 @@ class FilterOperator(LearningOperator):
 
 
 def sampling_periods(problem: Problem) -> list[float]:
-    """The periods of a problem: ``[sampling] T`` (a number or a list), else the plant's ``dt``."""
-    T = problem.get("sampling.T", None)
-    if T is None:
-        return [float(problem.get("plant.dt"))]
-    return [float(t) for t in (T if isinstance(T, list) else [T])]
+    """The periods of a problem (:attr:`Problem.periods <workbench.problems.Problem.periods>`)."""
+    return problem.periods
 
 
 def sampled_plant(problem: Problem, T: float) -> Plant:
-    """The plant sampled at ``T`` (ZOH), or as given when it is already discrete with ``dt = T``."""
-    p = problem.plant()
-    if p.dt is None:
-        return p.discretize(T)
-    if abs(p.dt - T) > 1e-12 * T:
-        raise ProblemError(f"{problem.path}: the plant is sampled at {p.dt} s; [sampling] asks for {T} s")
-    return p
+    """The plant sampled at ``T`` (:meth:`Problem.sampled_plant <workbench.problems.Problem.sampled_plant>`)."""
+    return problem.sampled_plant(T)
 
 
 def trial_length(problem: Problem, T: float) -> int:
-    """``N``: ``[trial] N``, or the duration divided by ``T``."""
-    N = problem.get("trial.N", None)
-    if N is not None:
-        return int(N)
-    return int(round(float(problem.get("trial.duration")) / T))
+    """``N`` at period ``T`` (:meth:`Problem.trial_length <workbench.problems.Problem.trial_length>`)."""
+    return problem.trial_length(T)
 
 
 def reference_signal(problem: Problem, t: np.ndarray, ny: int) -> np.ndarray:
-    """The reference at the output times ``t`` as ``(N, ny)`` (the same on every output)."""
-    ref = problem.get("reference")
-    kind = ref["kind"]
-    if kind == "polynomial":
-        y = np.polyval(np.asarray(ref["coefficients"], dtype=float), t)
-    elif kind == "sinusoid":
-        y = ref.get("amplitude", 1.0) * np.sin(2 * np.pi * ref["frequency"] * t + ref.get("phase", 0.0))
-    else:
-        y = np.full_like(t, float(ref.get("value", 1.0)))
-    return np.repeat(y[:, None], ny, axis=1)
+    """The reference ``(N, ny)`` at the times ``t`` (:meth:`Problem.reference_signal
+    <workbench.problems.Problem.reference_signal>`)."""
+    return problem.reference_signal(t, ny)
 
 
-def build_operator(spec: dict[str, Any], T: float) -> LearningOperator:
-    """The operator of one ``[[design]]`` entry (validated by the loader) at sampling period ``T``."""
-    kind = spec["kind"]
-    if kind == "PType":
-        return PType(spec["p"])
-    if kind == "DType":
-        return DType(spec["d"])
-    if kind == "PDType":
-        return PDType(p=spec["p"], d=spec["d"])
-    if kind == "KimBien":
-        return KimBien(spec["gamma"], spec["lam"], spec["phi"], spec["theta"], time=spec.get("time", "discrete"))
-    if kind == "NormOptimal":
-        return NormOptimal(Q=spec.get("Q", 1.0), R=spec.get("R", 1e-4), bounds=_pair(spec.get("bounds")),
-                           rate_bounds=_pair(spec.get("rate_bounds")))
-    if kind == "ModelInverse":
-        return ModelInverse(rho=spec.get("rho", 0.0), gain=spec.get("gain", 1.0))
-    if kind == "OptimalFilter":
-        return OptimalFilter(spec["n_causal"], spec["n_noncausal"], n_grid=spec.get("n_grid", 1024))
-    if kind == "Filter":
-        return FilterOperator(LearningFilter.from_tf(spec["num"], spec["den"], dt=T, name=spec["name"]))
-    raise ProblemError(f"unknown design kind {kind!r}")  # the loader has already refused it
-
-
-def _pair(v):
-    return None if v is None else (float(v[0]), float(v[1]))
+def build_operator(spec: DesignSpec | Mapping[str, Any], T: float) -> LearningOperator:
+    """The law of one ``[[design]]`` entry (typed, or a raw table, validated first) at sampling period ``T``:
+    ``registry.create(kind, **params)`` (:func:`workbench.problems.build_design`)."""
+    return build_design(spec, T)
 
 
 @dataclass
@@ -132,47 +101,50 @@ class DesignCase:
 
 
 def design_cases(problem: Problem, T: float | None = None, design: str | None = None) -> list[DesignCase]:
-    """Every ``[[design]]`` at every period (or the given ones), designed."""
-    specs = problem.get("design", [])
+    """Every ``[[design]]`` at every period (or the given ones), designed: ``op.design(lifted, reference)``."""
+    specs = problem.designs
     if not specs:
         raise ProblemError(f"{problem.path}: declares no [[design]] entries (a study problem: see its report)")
-    if design is not None and design not in {d["name"] for d in specs}:
-        raise ProblemError(f"{problem.path}: no design {design!r}; designs: {', '.join(d['name'] for d in specs)}")
+    if design is not None:
+        specs = (problem.design(design),)  # ProblemError lists the names
     cases = []
-    for Ts in sampling_periods(problem) if T is None else [T]:
-        plant = sampled_plant(problem, Ts)
+    for Ts in problem.periods if T is None else [T]:
+        plant = problem.sampled_plant(Ts)
         if not plant.is_stable():
             raise ProblemError(
                 f"{problem.path}: the sampled plant at T = {Ts} s is unstable (poles of modulus"
                 f" {np.max(np.abs(plant.poles())):.4g}); the learning criteria need a stable plant (close a loop first)"
             )
-        lifted = lift(plant, trial_length(problem, Ts))
-        ref = reference_signal(problem, lifted.t_output, plant.ny)
+        lifted = lift(plant, problem.trial_length(Ts))
+        ref = problem.reference_signal(lifted.t_output, plant.ny)
         for spec in specs:
-            if design is not None and spec["name"] != design:
-                continue
-            op = build_operator(spec, Ts)
-            op.design(lifted)
-            cases.append(DesignCase(spec["name"], spec["kind"], Ts, plant, lifted, op, ref))
+            op = problem.build_operator(spec, Ts)
+            op.design(lifted, ref)
+            cases.append(DesignCase(spec.name, spec.kind, Ts, plant, lifted, op, ref))
     return cases
 
 
 def check_case(case: DesignCase) -> dict[str, Any]:
-    """The criteria that apply to one designed case (see the module docstring)."""
+    r"""The criteria that apply to one designed case, as its declared tags say (see the module docstring).
+
+    * ``learning_filter`` (and not ``two_trial``: a two-trial law's ``filter_`` leaves out its
+      :math:`e_{k-1}` term): Suzuki et al.'s :math:`\sup_\omega |1 - H G|` of ``filter_``, ``criterion``;
+    * ``linear``: the spectral radius and induced norm of the lifted error map from ``lifted_matrices()``.
+
+    ``converges`` is every applicable bound below 1 (the spectral radius alone when it is the only one),
+    None when no criterion applies (a constrained law: its theory is the monotone decrease on the model).
+    """
     row: dict[str, Any] = {"design": case.name, "kind": case.kind, "T": case.T, "N": case.lifted.N,
                            "criterion": None, "spectral_radius": None, "induced_norm": None}
-    H = getattr(case.operator, "filter_", None)
-    # Suzuki's criterion is for one-trial laws: a two-trial law's filter_ leaves out its e_(k-1) term
-    if H is not None and not isinstance(H, list) and case.operator.n_past == 1:
+    op = case.operator
+    tags = op.tags()
+    if tags.learning_filter and not tags.two_trial:
         try:
-            row["criterion"] = learning_criterion(case.plant, H).value
-        except WorkbenchError as exc:
+            row["criterion"] = learning_criterion(case.plant, op.filter_).value
+        except WorkbenchError as exc:  # e.g. a filter the criterion's forms do not cover
             row["criterion_error"] = str(exc)
-    try:
-        L0, L1 = case.operator.lifted_matrices()
-    except WorkbenchError:
-        L0 = None
-    if L0 is not None:
+    if tags.linear:
+        L0, L1 = op.lifted_matrices()
         lc = lifted_criteria(case.lifted.G, L0, L1)
         row["spectral_radius"], row["induced_norm"] = lc.spectral_radius, lc.induced_norm
     verdicts = [v < 1 for v in (row["criterion"], row["induced_norm"]) if v is not None]
