@@ -37,13 +37,8 @@ REPO = PROBLEMS_DIR.parent
 
 
 def _reports_module():
-    """``reports.build_all`` when run from the repository (the reports are scripts beside the package)."""
-    if str(REPO) not in sys.path:
-        sys.path.insert(0, str(REPO))
-    try:
-        return importlib.import_module("reports.build_all")
-    except ImportError:
-        return None
+    """The studies registry, :mod:`workbench.studies` (inside the package: never ``reports/``), imported on use."""
+    return importlib.import_module(f"{__package__}.studies")
 
 
 def _progress(args) -> bool:
@@ -79,10 +74,11 @@ def cmd_list(args) -> int:
             rows.append([name, "INVALID", str(exc)])
     print("Problems (problems/*.toml):")
     print(_table(["name", "designs", "title"], rows))
-    mod = _reports_module()
-    if mod is not None:
-        print("\nReports (workbench report NAME; --all builds them all):")
-        print("  " + ", ".join(mod.REPORTS) + ", and any problem with [[design]] entries (the generic report)")
+    studies = _reports_module()
+    print("\nReports (workbench report NAME; --all builds them all):")
+    print(_table(["report", "problems", "title"],
+                 [[s.name, ", ".join(s.problems), s.title] for s in studies.STUDIES.values()]))
+    print("  and any problem with [[design]] entries (the generic report)")
     return EXIT_OK
 
 
@@ -108,24 +104,17 @@ def _expected_failures(problem: Problem, rows: list[dict]) -> list[str]:
 
 
 def check_rows(problem: Problem) -> list[dict]:
-    """The criteria of a problem's designs; study problems through their report's ``check``."""
+    """The criteria of a problem's designs; study problems through their study's ``check`` (the registry
+    :data:`workbench.studies.STUDIES`: the study whose ``problems`` name it, or the file's ``[problem] report``)."""
     if problem.get("design", []):
         from .designs import check_case, design_cases
 
         return [check_case(c) for c in design_cases(problem)]
-    mod = _reports_module()
-    report = problem.get("problem.report", problem.name)
-    study = None
-    if mod is not None:
-        for candidate in (report, {"suzuki_joint": "suzuki_stability"}.get(problem.name, "")):
-            try:
-                study = importlib.import_module(f"reports.{candidate}")
-                break
-            except ImportError:
-                continue
-    if study is None or not hasattr(study, "check"):
-        raise ProblemError(f"{problem.path}: a study problem without [[design]] entries and without a check;"
-                           f" its results are in its report (workbench report {problem.name})")
+    studies = _reports_module()
+    study = studies.study_for_problem(problem.name) or studies.STUDIES.get(problem.get("problem.report", ""))
+    if study is None:
+        raise ProblemError(f"{problem.path}: a study problem without [[design]] entries that no study covers"
+                           f" (workbench.studies.STUDIES: {', '.join(studies.report_names())})")
     return study.check(problem)
 
 
@@ -179,38 +168,42 @@ def cmd_run(args) -> int:
 
 # ---------------------------------------------------------------------------- report
 def cmd_report(args) -> int:
-    mod = _reports_module()
-    if mod is None:
-        print("workbench report: the reports/ scripts are not importable (run from the repository)", file=sys.stderr)
-        return EXIT_INPUT
-    out_root = Path(args.out) if args.out else None
-    names = list(mod.REPORTS) if args.all else list(args.names)
+    """Build study reports (by report name), generic reports (a problem with ``[[design]]`` entries, by name or
+    path), or ``--all``; then the index page. Everything through :mod:`workbench.studies`."""
+    studies = _reports_module()
+    from .reporting import OUT_DIR
+
+    out_root = Path(args.out) if args.out else OUT_DIR
+    names = studies.report_names() if args.all else list(args.names)
     if not names:
-        print("workbench report: give report names or --all; reports: " + ", ".join(mod.REPORTS), file=sys.stderr)
+        print("workbench report: give report names or --all; reports: " + ", ".join(studies.report_names()),
+              file=sys.stderr)
         return EXIT_INPUT
-    studies, generic = [], []
+    chosen, generic = [], []
     for n in names:
-        if n in mod.REPORTS:
-            studies.append(n)
+        if n in studies.STUDIES:
+            chosen.append(n)
         elif n in known_problems() or n.endswith(".toml"):
-            generic.append(n)
+            study = studies.study_for_problem(n) if n in known_problems() else None
+            if study is not None:  # a study's problem: its study report
+                chosen.append(study.name)
+            else:
+                generic.append(n)
         else:
-            print(f"workbench report: unknown report {n!r}; reports: {', '.join(mod.REPORTS)};"
+            print(f"workbench report: unknown report {n!r}; reports: {', '.join(studies.report_names())};"
                   f" problems: {', '.join(known_problems())}", file=sys.stderr)
             return EXIT_INPUT
-    from .reporting import OUT_DIR, write_index
-
-    kwargs = {} if out_root is None else {"out_root": out_root}
     if args.all:
-        mod.main(None, **kwargs)  # every study report, the generic ones, and the index
+        studies.build_reports(None, out_root)  # every study report, the generic ones, and the index
         return EXIT_OK
-    if studies:
-        mod.main(studies, **kwargs)
-    if generic:
-        gen = importlib.import_module("reports.problem")
-        for g in generic:
-            print(f"report {g}: {gen.main(problem=g, **kwargs)}")
-        print(f"index: {write_index(out_root or OUT_DIR)}")
+    from .reporting import write_index
+    from .studies import generic as generic_report
+
+    for n in dict.fromkeys(chosen):
+        print(f"report {n}: {studies.STUDIES[n].build_report(out_root)}")
+    for g in generic:
+        print(f"report {g}: {generic_report.build_report(out_root, g)}")
+    print(f"index: {write_index(out_root)}")
     return EXIT_OK
 
 
