@@ -20,20 +20,6 @@ import workbench
 
 HEAVY = ("casadi", "cvxpy", "matplotlib", "scipy.signal", "control")
 
-#: Public modules whose ``__all__`` is still to come, each in a file another engineer is rewriting
-#: (issue 11); delete an entry when its module has ``__all__`` (strict: an XPASS fails).
-PENDING_ALL = {
-    "workbench.designs": "designs.py is being rewritten (the registry, issue 11 section 2)",
-    "workbench.problems": "problems.py is being rewritten (typed problems, issue 11 section 2)",
-    "workbench.operators.arimoto": "the operator contract (issue 11 section 1)",
-    "workbench.operators.bezout": "the operator contract (issue 11 section 1)",
-    "workbench.operators.higher_order": "the operator contract (issue 11 section 1)",
-    "workbench.operators.inverse": "the operator contract (issue 11 section 1)",
-    "workbench.operators.norm_optimal": "the operator contract (issue 11 section 1)",
-    "workbench.operators.optimal_filter": "the operator contract (issue 11 section 1)",
-}
-
-
 def loaded_after(statement: str) -> list[str]:
     """The heavy libraries in ``sys.modules`` of a fresh interpreter after ``statement``."""
     code = f"import json, sys\n{statement}\nprint(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
@@ -105,10 +91,7 @@ def _public_modules() -> list[str]:
     return sorted(names)
 
 
-@pytest.mark.parametrize("module", [
-    pytest.param(m, marks=pytest.mark.xfail(reason=PENDING_ALL[m], strict=True)) if m in PENDING_ALL else m
-    for m in _public_modules()
-])
+@pytest.mark.parametrize("module", _public_modules())
 def test_public_module_has_all_and_it_resolves(module):
     mod = importlib.import_module(module)
     assert isinstance(getattr(mod, "__all__", None), list | tuple), f"{module} has no __all__"
