@@ -41,10 +41,6 @@ VERSION = ast.literal_eval(
          if isinstance(n, ast.Assign) and n.targets[0].id == "__version__")  # type: ignore[attr-defined]
 )
 TIMEOUT = 600
-#: ``check suzuki_joint`` and ``report kim_bien`` outside the clone need the study code inside the package
-#: (issue 11, section 3: ``workbench/studies``, in progress); delete this mark once they pass (XPASS).
-STUDIES_IN_PACKAGE = pytest.mark.xfail(reason="the studies are moving into workbench/studies (issue 11, section 3)",
-                                       strict=False)
 
 
 def build_wheel(workdir: Path, python: str, *, isolation: bool) -> Path:
@@ -213,7 +209,6 @@ def test_unpacked_wheel_list(fast):
     check_list(fast)
 
 
-@STUDIES_IN_PACKAGE
 def test_unpacked_wheel_check_suzuki_joint(fast):
     check_suzuki_joint(fast)
 
@@ -222,14 +217,12 @@ def test_unpacked_wheel_run_example_servo(fast):
     check_example_servo(fast)
 
 
-@STUDIES_IN_PACKAGE
 def test_unpacked_wheel_report_kim_bien(fast, unpacked, tmp_path):
     check_report(fast, tmp_path / "out", unpacked)
 
 
 # ---------------------------------------------------------------------------- full: a fresh venv
 @pytest.mark.slow
-@STUDIES_IN_PACKAGE
 def test_wheel_in_a_fresh_venv(tmp_path):
     """Build with build isolation, install with the dependencies from the package index into a new
     virtual environment, and run the console script from a temporary directory."""
