@@ -68,22 +68,17 @@ def position_operator(model: Plant) -> LearningFilter:
     r"""Eq. (21): :math:`H(z) = d_g(z) / g_1(z)`, the inverse of the position channel of the design model G'.
 
     ``model`` is the sampled servo around G' (outputs angle, velocity); ``H`` leads by the relative
-    degree (one sample). Uses ``workbench.operators.PositionInverse`` when the package has it.
+    degree (one sample). The learning filter ``filter_`` of the public operator
+    :class:`workbench.operators.PositionInverse` designed on ``model`` (a short lifted trial: the filter
+    does not depend on its length).
     """
-    from .. import operators
-
-    if hasattr(operators, "PositionInverse"):
-        return _position_inverse_operator(model)
-    return _position_inverse(model)
-
-
-def _position_inverse_operator(model: Plant) -> LearningFilter:
-    """``PositionInverse(model).filter_``: the public operator's learning filter (designed on a short lifted trial)."""
+    try:
+        from ..operators.position import PositionInverse
+    except ImportError:  # pragma: no cover - an older operators package
+        return _position_inverse(model)
     from ..lifted import lift
-    from ..operators import PositionInverse
 
-    op = PositionInverse(model=model).design(lift(model.output(0), 4))
-    return op.filter_
+    return PositionInverse(model=model).design(lift(model, 2)).filter_
 
 
 def max_zero(motor: DCMotorJoint, T: float, inductance: bool) -> float:
