@@ -148,7 +148,8 @@ def cmd_run(args) -> int:
         if T is None:
             raise ProblemError(f"{problem.path}: --T {args.T} is not one of the problem's periods {problem.periods}")
     if args.trials is not None and args.trials < 1:
-        raise OutOfRangeError(f"workbench run: --trials must be a positive integer; got {args.trials}")
+        print(f"workbench run: --trials must be a positive integer; got {args.trials}", file=sys.stderr)
+        return EXIT_INPUT
     n = args.trials or problem.n_trials
     out = []
     for case in design_cases(problem, T=T, design=args.design):
@@ -329,6 +330,16 @@ def _heat_maps(out: Path, rows: list[dict], fields: list[str], grid: dict[str, l
         ax.set(xlabel=fields[0], ylabel=fields[1], title=f"{d}, T = {T:g}: {metric}")
     fig.savefig(out / "heatmap.png", dpi=100)
     plt.close(fig)
+
+
+# ---------------------------------------------------------------------------- schema
+def cmd_schema(args) -> int:
+    """Print the JSON Schema of problem files, generated from the operator registry (``problems/schema.json``
+    is this output); ``--markdown``: the table of ``[[design]]`` kinds and parameters (``problems/README.md``)."""
+    from .problems import design_kinds_markdown, json_schema_text
+
+    print(design_kinds_markdown() if args.markdown else json_schema_text(), end="")
+    return EXIT_OK
 
 
 # ---------------------------------------------------------------------------- schema

@@ -157,3 +157,26 @@ def test_every_shipped_problem_checks(capsys):
         if name == "wang_chen_nmp2":
             true = next(r for r in rows if r["design"] == "true plant")
             assert true["unstable_zeros"] == 1 and true["pre_actuation_s"] > 1.0  # the zero at +10
+
+
+def test_with_overrides_parses_the_modified_problem_again(small):
+    """A sweep point is a typed problem again: the override shows in the typed view, and a bad value is
+    refused with the loader's message (file, table, field)."""
+    from workbench.cli import with_overrides
+    from workbench.problems import ProblemError, load_problem
+
+    base = load_problem(small)
+    moved = with_overrides(base, {"design.P.p": 2.5, "trial.n_trials": 7, "trial.duration": 0.5})
+    assert moved.design("P").params == {"gain": 2.5} and moved.n_trials == 7 and moved.trial_length(0.01) == 50
+    assert base.design("P").params == {"gain": 5.0} and base.n_trials == 5  # the original is untouched
+    with pytest.raises(ProblemError, match=r"small\.toml: \[trial\] duration: expected a positive number; found -1\.0"):
+        with_overrides(base, {"trial.duration": -1.0})
+    with pytest.raises(ProblemError, match=r"small\.toml: \[\[design\]\] 'NOILC' \(NormOptimal\): NormOptimal: R must be >= 0"):
+        with_overrides(base, {"design.NOILC.R": -1.0})
+    with pytest.raises(ProblemError, match=r"--grid design\.Q\.p: no design named 'Q'"):
+        with_overrides(base, {"design.Q.p": 1.0})
+
+
+def test_run_refuses_a_non_positive_trial_count(capsys, small):
+    rc, _, err = run(capsys, "run", str(small), "--trials", "0")
+    assert rc == EXIT_INPUT and "--trials must be a positive integer; got 0" in err
