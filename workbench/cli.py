@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import OutOfRangeError, WorkbenchError
+from .exceptions import WorkbenchError
 from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, parse_problem
 
 __all__ = [
@@ -330,16 +330,6 @@ def _heat_maps(out: Path, rows: list[dict], fields: list[str], grid: dict[str, l
         ax.set(xlabel=fields[0], ylabel=fields[1], title=f"{d}, T = {T:g}: {metric}")
     fig.savefig(out / "heatmap.png", dpi=100)
     plt.close(fig)
-
-
-# ---------------------------------------------------------------------------- schema
-def cmd_schema(args) -> int:
-    """Print the JSON Schema of problem files, generated from the operator registry (``problems/schema.json``
-    is this output); ``--markdown``: the table of ``[[design]]`` kinds and parameters (``problems/README.md``)."""
-    from .problems import design_kinds_markdown, json_schema_text
-
-    print(design_kinds_markdown() if args.markdown else json_schema_text(), end="")
-    return EXIT_OK
 
 
 # ---------------------------------------------------------------------------- schema

@@ -19,7 +19,6 @@ wrappers kept for their callers. Every design is built from the operator registr
 from __future__ import annotations
 
 from collections.abc import Mapping
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,11 +32,6 @@ from .plants import Plant
 from .problems import DesignSpec, Problem, ProblemError, build_design
 from .simulation import History, run_trials
 from .stability import learning_criterion, lifted_criteria
-
-__all__ = [
-    "DesignCase", "FilterOperator", "build_operator", "check_case", "design_cases", "reference_signal", "run_case",
-    "sampled_plant", "sampling_periods", "trial_length",
-]
 
 __all__ = [
     "DesignCase", "FilterOperator", "build_operator", "check_case", "design_cases", "reference_signal", "run_case",
