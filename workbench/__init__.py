@@ -73,6 +73,9 @@ _LAZY = {
     "Arimoto": "operators", "DType": "operators", "KimBien": "operators", "LearningOperator": "operators",
     "ModelInverse": "operators", "NormOptimal": "operators", "OptimalFilter": "operators",
     "PDType": "operators", "PType": "operators",
+    "BezoutOperator": "operators", "FilterOperator": "operators", "OperatorTags": "operators",
+    "OptimalBezoutOperator": "operators", "PositionInverse": "operators", "PseudoInverseOperator": "operators",
+    "all_operators": "operators", "register": "operators",
     "Bounds": "convex", "InputBounds": "convex", "KKTCertificate": "convex",
     # stability and trials
     "kim_bien_conditions": "stability", "learning_criterion": "stability", "lifted_criteria": "stability",
@@ -107,20 +110,30 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .lifted import LiftedSystem, lift, unvec, vec
     from .operators import (
         Arimoto,
+        BezoutOperator,
         DType,
+        FilterOperator,
         KimBien,
         LearningOperator,
         ModelInverse,
         NormOptimal,
+        OperatorTags,
+        OptimalBezoutOperator,
         OptimalFilter,
         PDType,
+        PositionInverse,
+        PseudoInverseOperator,
         PType,
+        all_operators,
+        register,
     )
     from .plants import Plant, PlantZeros
     from .simulation import History, run_trials
     from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
 
 __all__ = [
+    "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
+    "PseudoInverseOperator", "all_operators", "register",
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputBounds", "KKTCertificate", "KimBien", "LearningDivergenceWarning", "LearningFilter",
     "LearningOperator", "LiftedSystem", "ModelInverse", "NonFiniteError", "NormOptimal", "OptimalFilter", "NotDesignedError",

@@ -359,9 +359,58 @@ def lifted_programme(
 
 
 # ---------------------------------------------------------------------------- certificates
+#: The residual fields every certificate has (one vocabulary for the QPs and the SOCPs).
+RESIDUALS = ("stationarity", "primal_feasibility", "dual_feasibility", "complementarity", "duality_gap")
+
+
 @dataclass(frozen=True)
-class KKTCertificate:
-    r"""Optimality residuals of a solution, each scaled by the size of the data it involves.
+class Certificate:
+    r"""Our own check of the Karush-Kuhn-Tucker conditions of a convex programme at a solver's answer.
+
+    The solver's word is not taken for optimality: each field is a scaled residual, 0 at an exact
+    primal-dual optimum (Boyd and Vandenberghe, *Convex Optimization*, section 5.5.3), computed from the
+    primal and dual values with our own arithmetic. The same names for every programme:
+
+    Attributes
+    ----------
+    stationarity : float
+        The gradient of the Lagrangian in the primal variables.
+    primal_feasibility : float
+        The largest violation of a constraint (equality, bound or cone).
+    dual_feasibility : float
+        The largest violation of the dual cone (a negative multiplier, a dual outside its cone).
+    complementarity : float
+        The complementary slackness :math:`|\lambda_i s_i|` (or :math:`|z_i^T s_i|` for cones).
+    duality_gap : float
+        Primal minus dual objective, relative.
+    objective, dual_objective : float
+        The primal and dual objectives at the point checked.
+    """
+
+    stationarity: float
+    primal_feasibility: float
+    dual_feasibility: float
+    complementarity: float
+    duality_gap: float
+    objective: float
+    dual_objective: float
+
+    @property
+    def max_residual(self) -> float:
+        """The largest of the five scaled residuals (:data:`RESIDUALS`)."""
+        return max(getattr(self, name) for name in RESIDUALS)
+
+    def as_dict(self) -> dict[str, object]:
+        """For ``numbers.json``: the residuals, ``max_residual`` and the objectives."""
+        out: dict[str, object] = {name: getattr(self, name) for name in RESIDUALS}
+        out.update(max_residual=self.max_residual, objective=self.objective, dual_objective=self.dual_objective)
+        return out
+
+
+@dataclass(frozen=True)
+class KKTCertificate(Certificate):
+    r"""The :class:`Certificate` of a quadratic programme (:func:`kkt_certificate`), each residual scaled by
+    the size of the data it involves.
 
     stationarity
         :math:`\|P z + q + A_{eq}^T \nu + \sum_f A_f^T (\lambda_{h,f} - \lambda_{l,f})\|_\infty`
@@ -375,31 +424,68 @@ class KKTCertificate:
     duality_gap
         :math:`|f(z) - g(\nu, \lambda)| / \max(1, |f|, |g|)`, with the QP dual
         :math:`g = -\tfrac12 z^T P z - \sum_f (h_f^T \lambda_{h,f} - l_f^T \lambda_{l,f}) + c`
+    active
+        Rows at a bound, per constraint family.
     """
 
-    stationarity: float
-    primal_feasibility: float
-    dual_feasibility: float
-    complementarity: float
-    duality_gap: float
-    objective: float
-    dual_objective: float
-    active: dict[str, int]
-
-    @property
-    def max_residual(self) -> float:
-        """The largest of the five scaled residuals."""
-        return max(self.stationarity, self.primal_feasibility, self.dual_feasibility, self.complementarity,
-                   self.duality_gap)
+    active: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
         """For ``numbers.json``."""
-        return {
-            "stationarity": self.stationarity, "primal_feasibility": self.primal_feasibility,
-            "dual_feasibility": self.dual_feasibility, "complementarity": self.complementarity,
-            "duality_gap": self.duality_gap, "objective": self.objective, "dual_objective": self.dual_objective,
-            "active": dict(self.active),
-        }
+        out = super().as_dict()
+        out["active"] = dict(self.active)
+        return out
+
+
+@dataclass(frozen=True)
+class SOCPCertificate(Certificate):
+    r"""The :class:`Certificate` of a second-order cone programme :math:`\min c^T y` s.t.
+    :math:`s_i = M_i y + q_i \in K_i` (the grid cones of :func:`~workbench.operators.optimal_filter.optimal_fir`),
+    with Lagrangian :math:`c^T y - \sum_i z_i^T s_i` and :math:`z_i \in K_i` (cvxpy's sign for ``cp.SOC``).
+
+    stationarity
+        the largest of ``stationarity_parts``: :math:`|(c - \sum_i M_i^T z_i)_j|` over the larger of 1 and
+        the sum of the absolute values of its terms, per group of variables
+    primal_feasibility
+        :math:`\max_i (\|s_{i,1}\| - s_{i,0})^+` over :math:`\max(1, \max |s|)`
+    dual_feasibility
+        :math:`\max_i (\|z_{i,1}\| - z_{i,0})^+` over :math:`\max(1, \max |z|)`
+    complementarity
+        :math:`\sum_i |z_i^T s_i|` over :math:`\max(1, |c^T y|)`
+    duality_gap
+        :math:`|c^T y + \sum_i z_i^T q_i|` over :math:`\max(1, |c^T y|)`
+    stationarity_parts
+        The stationarity of each group of variables, e.g. ``{"t": ..., "taps": ..., "slack": ...}``.
+    """
+
+    stationarity_parts: dict[str, float] = field(default_factory=dict)
+
+    # the names of the former SOCP certificate of operators/optimal_filter.py
+    @property
+    def stationarity_t(self) -> float:
+        """``stationarity_parts["t"]`` (the epigraph variable)."""
+        return self.stationarity_parts.get("t", 0.0)
+
+    @property
+    def stationarity_taps(self) -> float:
+        """``stationarity_parts["taps"]``."""
+        return self.stationarity_parts.get("taps", 0.0)
+
+    @property
+    def stationarity_slack(self) -> float:
+        """``stationarity_parts["slack"]`` (0 without slacks)."""
+        return self.stationarity_parts.get("slack", 0.0)
+
+    @property
+    def complementary_slackness(self) -> float:
+        """The former name of :attr:`complementarity`."""
+        return self.complementarity
+
+    def as_dict(self) -> dict[str, object]:
+        """For ``numbers.json``."""
+        out = super().as_dict()
+        out["stationarity_parts"] = dict(self.stationarity_parts)
+        return out
 
 
 def _inf(v) -> float:
@@ -503,6 +589,36 @@ _STATUS_HINTS = {
 }
 
 
+def check_status(owner: str, status: str | None, solver: str, what: str = "programme",
+                 certificate: Certificate | None = None,
+                 infeasible: Callable[[str], str] | None = None, stacklevel: int = 3) -> None:
+    """The one handling of a cvxpy status for every programme of the workbench.
+
+    ``cvxpy.settings.OPTIMAL`` passes; ``OPTIMAL_INACCURATE`` warns
+    (:class:`~workbench.exceptions.InaccurateSolutionWarning`, with our certificate's largest residual when
+    given); an infeasible status (``cvxpy.settings.INF_OR_UNB`` minus the unbounded ones) raises
+    :class:`~workbench.exceptions.InfeasibleError` (the message from ``infeasible(status)`` when given);
+    anything else, ``user_limit`` and the unbounded statuses included (solution present or not), raises
+    :class:`~workbench.exceptions.SolverFailure` naming the status.
+    """
+    import cvxpy.settings as cps
+
+    if status == cps.OPTIMAL:
+        return
+    if status == cps.OPTIMAL_INACCURATE:
+        kkt = "" if certificate is None else f" (our KKT check: largest residual {certificate.max_residual:.2g})"
+        warnings.warn(f"{owner}: solver {solver} returned status {status!r} on the {what}{kkt}; see its certificate",
+                      InaccurateSolutionWarning, stacklevel=stacklevel)
+        return
+    if status in (cps.INFEASIBLE, cps.INFEASIBLE_INACCURATE, cps.INFEASIBLE_OR_UNBOUNDED) and infeasible is not None:
+        raise InfeasibleError(infeasible(status))
+    if status in (cps.INFEASIBLE, cps.INFEASIBLE_INACCURATE):
+        raise InfeasibleError(f"{owner}: solver {solver} returned status {status!r} on the {what}")
+    hint = _STATUS_HINTS.get(str(status), "")
+    raise SolverFailure(f"{owner}: solver {solver} returned status {status!r} on the {what} (wanted"
+                        f" {cps.OPTIMAL!r}){hint}")
+
+
 class ConvexProgramme:
     """A :class:`QuadraticProgramme` posed once in cvxpy (DPP) and re-solved per trial.
 
@@ -575,16 +691,8 @@ class ConvexProgramme:
         except Exception as exc:  # cvxpy raises SolverError for a crashed solver
             raise SolverFailure(f"{self.solver} failed on the {qp.formulation} programme: {exc}") from exc
         status = self.problem.status
-        if status in ("infeasible", "infeasible_inaccurate"):
-            raise InfeasibleError(self._infeasibility_message(status))
-        if status not in ("optimal", "optimal_inaccurate"):
-            hint = _STATUS_HINTS.get(status, "")
-            raise SolverFailure(f"{self.solver} returned status {status!r} on the {qp.formulation} programme{hint}")
-        if status == "optimal_inaccurate":
-            warnings.warn(
-                f"{self.solver} returned 'optimal_inaccurate' on the {qp.formulation} programme",
-                InaccurateSolutionWarning, stacklevel=3,
-            )
+        check_status("ConvexProgramme.solve", status, self.solver, f"{qp.formulation} programme",
+                     infeasible=self._infeasibility_message, stacklevel=4)
         z = np.asarray(self._z.value, dtype=float)
         nu = None if self._eq is None else np.asarray(self._eq.dual_value, dtype=float)
         wall = time.perf_counter() - t0
@@ -627,7 +735,7 @@ class ConvexProgramme:
                 prob.solve(solver=self.solver, **self.solver_options)
             except Exception:  # noqa: BLE001 - a crashed feasibility solve proves nothing: keep the family
                 return False
-            return prob.status in ("infeasible", "infeasible_inaccurate")
+            return prob.status in (cp.settings.INFEASIBLE, cp.settings.INFEASIBLE_INACCURATE)
 
         for name in list(keep):
             rest = [n for n in keep if n != name]

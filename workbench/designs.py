@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from .exceptions import WorkbenchError
-from .filters import LearningFilter
 from .lifted import LiftedSystem, lift
 from .operators.base import LearningOperator
+from .operators.filter import FilterOperator  # moved to workbench.operators.filter; the old import path
 from .plants import Plant
 from .problems import DesignSpec, Problem, ProblemError, build_design
 from .simulation import History, run_trials
@@ -37,27 +37,6 @@ __all__ = [
     "DesignCase", "FilterOperator", "build_operator", "check_case", "design_cases", "reference_signal", "run_case",
     "sampled_plant", "sampling_periods", "trial_length",
 ]
-
-
-class FilterOperator(LearningOperator):
-    r"""A learning filter :math:`H(z)` used as a law: :math:`u_{k+1} = u_k + H e_k` (one input)."""
-
-    def __init__(self, H: LearningFilter) -> None:
-        self.H = H
-
-    def design(self, lifted: LiftedSystem) -> FilterOperator:
-        if self.H.channels != lifted.ny or lifted.nu != 1:
-            raise WorkbenchError(
-                f"FilterOperator: the filter has {self.H.channels} channel(s); the plant has {lifted.nu} input(s),"
-                f" {lifted.ny} output(s) (one input, one channel per output)"
-            )
-        self.filter_ = self.H
-        self.lifted_ = lifted
-        return self
-
-    def lifted_matrices(self) -> tuple[np.ndarray, None]:
-        lifted = self._check_designed("lifted_matrices")
-        return self.H.lifted(lifted.N, shift=lifted.r), None
 
 
 def sampling_periods(problem: Problem) -> list[float]:

@@ -34,6 +34,7 @@ from workbench import (
     vec,
 )
 from workbench.convex import ConvexProgramme
+from workbench.exceptions import ArgumentError, ArgumentTypeError, ChoiceError, OutOfRangeError
 
 DT = 0.01
 KB = Plant.from_ss([[0.0, 1.0], [-1.0, -2.0]], [[0.0], [1.0]], [[0.0, 1.0]], name="Kim-Bien").discretize(DT)
@@ -264,19 +265,25 @@ def test_infeasible_constraints_name_the_families():
 
 def test_bad_weights_and_arguments():
     lifted = lift(KB, 30)
-    with pytest.raises(DimensionError, match="positive semidefinite"):
-        NormOptimal(Q=-1.0).design(lifted)
+    with pytest.raises(OutOfRangeError, match="positive semidefinite"):
+        NormOptimal(Q=-1.0)  # refused by the constructor
+    with pytest.raises(OutOfRangeError, match="R must be >= 0"):
+        NormOptimal(R=-1.0)
+    with pytest.raises(OutOfRangeError, match="positive semidefinite"):
+        NormOptimal(Q=[[1.0, 0.0], [0.0, -1.0]]).design(lift(KB2, 30))  # a 2-D weight: checked at design
     with pytest.raises(DimensionError, match="symmetric"):
         NormOptimal(Q=[[1.0, 0.5], [0.0, 1.0]]).design(lift(KB2, 30))
     with pytest.raises(DimensionError, match="Q must be"):
         NormOptimal(Q=np.ones(7)).design(lifted)
-    with pytest.raises(WorkbenchError, match="pass the reference"):
+    with pytest.raises(ArgumentError, match="needs the reference"):
         NormOptimal(output_bounds=(-1, 1)).design(lifted)
     with pytest.raises(DimensionError, match="inequalities F"):
         NormOptimal(inequalities=(np.ones((2, 5)), np.ones(2))).design(lifted)
-    with pytest.raises(DimensionError, match="bounds must be"):
+    with pytest.raises(ArgumentTypeError, match="bounds must be"):
         NormOptimal(bounds=3.0)
-    with pytest.raises(ValueError, match="formulation"):
+    with pytest.raises(DimensionError, match="bounds must be"):
+        NormOptimal(bounds=(1.0, 2.0, 3.0))
+    with pytest.raises(ChoiceError, match="formulation"):
         NormOptimal(formulation="fast")
     with pytest.raises(NotDesignedError):
         NormOptimal().certificate_  # noqa: B018

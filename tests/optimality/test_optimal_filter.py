@@ -37,7 +37,8 @@ from workbench import (
     lift,
     vec,
 )
-from workbench.exceptions import OutOfRangeError
+from workbench.convex import Certificate, KKTCertificate, SOCPCertificate, check_status
+from workbench.exceptions import ArgumentTypeError, InfeasibleError, OutOfRangeError
 from workbench.operators import optimal_filter as of
 from workbench.operators.optimal_filter import OptimalFilter, optimal_fir
 from workbench.problems import load_problem
@@ -166,7 +167,7 @@ def test_optimum_never_above_truncated_model_inverse(case, n_causal):
 
 
 def test_exact_recheck_gap_is_small_on_a_dense_grid(suzuki):
-    G = suzuki[0.012][0].output(0)
+    G = suzuki[0.012].G.output(0)
     res = optimal_fir(G, 12, 1, n_grid=4096)
     check_certificate(res)
     assert res.criterion.method == "exact"
@@ -175,6 +176,29 @@ def test_exact_recheck_gap_is_small_on_a_dense_grid(suzuki):
     op = OptimalFilter(12, 1, n_grid=4096).design(lift(G, 20))
     assert op.criterion_.value >= op.result_.grid_criterion - 1e-9
     np.testing.assert_allclose(op.taps_, res.taps, rtol=1e-6, atol=1e-9 * np.max(np.abs(res.taps)))
+
+
+def test_one_certificate_vocabulary_for_the_socp_and_the_qp():
+    """SOCPCertificate and KKTCertificate share the residual names and max_residual (convex.RESIDUALS)."""
+    import dataclasses
+
+    from workbench.convex import RESIDUALS
+
+    res = optimal_fir(PLANT, 3, 2, n_grid=64)
+    c = res.certificate
+    assert isinstance(c, SOCPCertificate) and isinstance(c, Certificate) and issubclass(KKTCertificate, Certificate)
+    names = {f.name for f in dataclasses.fields(Certificate)}
+    assert set(RESIDUALS) <= names
+    assert set(RESIDUALS) <= {f.name for f in dataclasses.fields(KKTCertificate)}
+    assert c.max_residual == max(getattr(c, n) for n in RESIDUALS)
+    # stationarity is the worst of its parts; the former names read the same numbers
+    assert c.stationarity == max(c.stationarity_t, c.stationarity_taps, c.stationarity_slack)
+    assert c.complementary_slackness == c.complementarity
+    # the objective the certificate saw is the SOCP optimum t
+    assert c.objective == pytest.approx(res.objective, rel=1e-12)
+    assert abs(c.objective - c.dual_objective) <= c.duality_gap * max(1.0, abs(c.objective)) * (1 + 1e-9)
+    d = c.as_dict()
+    assert d["max_residual"] == c.max_residual and set(RESIDUALS) <= set(d)
 
 
 def test_kkt_certificate_detects_wrong_dual_sign():
@@ -201,7 +225,7 @@ def test_kkt_certificate_detects_wrong_dual_sign():
 
 def test_unstable_sampling_zero_blocks_position_learning_at_2ms(suzuki):
     """Eqs. (16)-(17): with lead r, |1 - H(z0) G(z0)| = 1 at the zero z0 outside the circle."""
-    G = suzuki[0.002][0].output(0)
+    G = suzuki[0.002].G.output(0)
     assert G.relative_degree == 1
     assert unstable_zero_bound(G) > 2.0
     res = optimal_fir(G, 20, 1, n_grid=2048)
@@ -214,7 +238,7 @@ def test_unstable_sampling_zero_blocks_position_learning_at_2ms(suzuki):
 def test_extra_lead_beats_the_unstable_zero_bound_exactly(suzuki, m):
     """With m more samples of lead than r, 1 - HG has a pole at infinity and eq. (17) no longer applies;
     the infimum over stable H is |z0|^-m (max modulus for w^m - F, F(1/z0) = 0), reached by HG = 1 - (z/z0)^m."""
-    G = suzuki[0.002][0].output(0)
+    G = suzuki[0.002].G.output(0)
     bound = unstable_zero_bound(G) ** -m
     res = optimal_fir(G, 20, 1 + m, n_grid=2048)
     check_certificate(res)
@@ -232,7 +256,7 @@ def test_lead_below_relative_degree_cannot_learn():
 
 
 def test_position_velocity_learning_meets_the_criterion_at_2ms(suzuki):
-    G = suzuki[0.002][0]
+    G = suzuki[0.002].G
     assert G.ny == 2
     res = optimal_fir(G, 20, 1, n_grid=2048)
     check_certificate(res)
@@ -242,7 +266,7 @@ def test_position_velocity_learning_meets_the_criterion_at_2ms(suzuki):
 
 
 def test_position_learning_meets_the_criterion_at_30ms(suzuki):
-    G = suzuki[0.030][0].output(0)
+    G = suzuki[0.030].G.output(0)
     assert unstable_zero_bound(G) < 1
     res = optimal_fir(G, 20, 1, n_grid=2048)
     check_certificate(res)
@@ -448,19 +472,19 @@ def test_hf_bound_zero_everywhere_gives_the_zero_filter():
 
 
 def test_bad_inputs_raise_clear_errors():
-    with pytest.raises(DimensionError, match="n_causal"):
+    with pytest.raises(OutOfRangeError, match="n_causal"):
         OptimalFilter(-1, 1)
-    with pytest.raises(DimensionError, match="n_noncausal"):
+    with pytest.raises(ArgumentTypeError, match="n_noncausal"):
         OptimalFilter(2, 1.5)
-    with pytest.raises(DimensionError, match="at least one tap"):
+    with pytest.raises(OutOfRangeError, match="at least one tap"):
         OptimalFilter(0, 0)
-    with pytest.raises(DimensionError, match="n_grid"):
+    with pytest.raises(OutOfRangeError, match="n_grid"):
         OptimalFilter(2, 1, n_grid=1)
     with pytest.raises(OutOfRangeError, match="n_grid"):
         OptimalFilter(2, 1, n_grid=0)
-    with pytest.raises(NonFiniteError, match="uncertainty"):
+    with pytest.raises(OutOfRangeError, match="uncertainty"):
         OptimalFilter(2, 1, uncertainty=-0.1)
-    with pytest.raises(NonFiniteError, match="bound"):
+    with pytest.raises(OutOfRangeError, match="bound"):
         OptimalFilter(2, 1, hf_bound=(10.0, -1.0))
     with pytest.raises(NonFiniteError, match="w_from"):
         OptimalFilter(2, 1, hf_bound=(np.nan, 1.0))
@@ -502,7 +526,15 @@ def test_solver_status_handling():
     with pytest.warns(InaccurateSolutionWarning, match="optimal_inaccurate"):
         res = optimal_fir(PLANT, 3, 2, n_grid=64, solver="SCS", solver_options={"max_iters": 10})
     assert res.status == "optimal_inaccurate"
-    for status in ("infeasible", "unbounded", "user_limit", None):
+    # the one status handling of convex.py, for the SOCPs and the QPs: cvxpy's status constants
+    for status in (cp.settings.INFEASIBLE, cp.settings.UNBOUNDED, cp.settings.USER_LIMIT, cp.settings.SOLVER_ERROR,
+                   cp.settings.INFEASIBLE_OR_UNBOUNDED, None):
         with pytest.raises(SolverFailure, match=repr(status)):
-            of._check_status("optimal_fir", status, "X")
-    of._check_status("optimal_fir", "optimal", "X")  # no error, no warning
+            check_status("optimal_fir", status, "X")
+    for status in (cp.settings.INFEASIBLE, cp.settings.INFEASIBLE_INACCURATE):
+        with pytest.raises(InfeasibleError, match="X returned status"):
+            check_status("optimal_fir", status, "X")
+    with pytest.warns(InaccurateSolutionWarning, match="largest residual 0.5"):
+        check_status("optimal_fir", cp.settings.OPTIMAL_INACCURATE, "X", certificate=res.certificate.__class__(
+            0.5, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0))
+    check_status("optimal_fir", cp.settings.OPTIMAL, "X")  # no error, no warning

@@ -1,4 +1,5 @@
-"""Learning operators: one interface (``design``, ``update``, ``lifted_matrices``); Arimoto and
+"""Learning operators: one contract (``design``, ``update``, ``lifted_matrices``, declared ``tags``) and one
+registry of kinds (``registry``: ``register``, ``all_operators``, ``create``); Arimoto and
 Kim-Bien laws; norm-optimal and inverse-based operators posed as convex programmes
 (``norm_optimal``, ``inverse``, ``optimal_filter``); and the position + velocity designs of
 Suzuki et al. (``bezout``), which return learning filters."""
@@ -12,32 +13,48 @@ from .._lazy import attach as _attach
 # by ``import workbench.operators``.
 _LAZY = {
     "Arimoto": "arimoto", "DType": "arimoto", "PDType": "arimoto", "PType": "arimoto",
-    "LearningOperator": "base",
+    "LearningOperator": "base", "OperatorTags": "base",
+    "BezoutOperator": "bezout", "OptimalBezoutOperator": "bezout", "PseudoInverseOperator": "bezout",
     "PositionVelocityDesign": "bezout", "bezout_operator": "bezout", "optimal_bezout_operator": "bezout",
     "pseudo_inverse_operator": "bezout",
+    "FilterOperator": "filter",
+    "GaussNewtonILC": "gauss_newton", "NonlinearTrial": "gauss_newton",
     "KimBien": "higher_order",
     "ModelInverse": "inverse", "StableInverseLaw": "inverse",
     "NormOptimal": "norm_optimal",
     "OptimalFilter": "optimal_filter",
+    "PositionInverse": "position", "position_inverse_filter": "position",
+    "all_operators": "registry", "create": "registry", "operator_class": "registry", "parameters": "registry",
+    "register": "registry",
 }
 
 __getattr__, __dir__ = _attach(__name__, _LAZY)
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .arimoto import Arimoto, DType, PDType, PType
-    from .base import LearningOperator
+    from .base import LearningOperator, OperatorTags
     from .bezout import (
+        BezoutOperator,
+        OptimalBezoutOperator,
         PositionVelocityDesign,
+        PseudoInverseOperator,
         bezout_operator,
         optimal_bezout_operator,
         pseudo_inverse_operator,
     )
+    from .filter import FilterOperator
+    from .gauss_newton import GaussNewtonILC, NonlinearTrial
     from .higher_order import KimBien
     from .inverse import ModelInverse, StableInverseLaw
     from .norm_optimal import NormOptimal
     from .optimal_filter import OptimalFilter
+    from .position import PositionInverse, position_inverse_filter
+    from .registry import all_operators, create, operator_class, parameters, register
 
 __all__ = [
     "Arimoto", "DType", "KimBien", "LearningOperator", "ModelInverse", "NormOptimal", "PDType", "PType", "PositionVelocityDesign",
     "OptimalFilter", "StableInverseLaw", "bezout_operator", "optimal_bezout_operator", "pseudo_inverse_operator",
+    "BezoutOperator", "FilterOperator", "GaussNewtonILC", "NonlinearTrial", "OperatorTags", "OptimalBezoutOperator",
+    "PositionInverse", "PseudoInverseOperator", "all_operators", "create", "operator_class", "parameters",
+    "position_inverse_filter", "register",
 ]

@@ -18,6 +18,8 @@ zero under the identical-reset condition (Kim and Bien, eqs. (10), (24)). As a l
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .._validation import as_real_array
@@ -25,6 +27,19 @@ from ..exceptions import DimensionError
 from ..filters import LearningFilter
 from ..lifted import LiftedSystem
 from .base import LearningOperator
+from .registry import register
+
+__all__ = ["Arimoto", "DType", "PDType", "PType", "apply_rows", "fir_rows", "shift_matrix"]
+
+#: A gain: a scalar (square or single-output plants) or a ``(nu, ny)`` matrix.
+Gain = float | Sequence[Sequence[float]] | np.ndarray
+
+
+def _check_gain(owner: str, name: str, value: object) -> None:
+    """A gain is a finite real scalar or matrix (its shape is checked against the plant at design)."""
+    g = as_real_array(owner, name, value)
+    if g.ndim > 2:
+        raise DimensionError(f"{owner}: {name} must be a scalar or a (nu, ny) matrix; got shape {g.shape}")
 
 
 def _gain(owner: str, name: str, value, nu: int, ny: int) -> np.ndarray:
@@ -58,12 +73,13 @@ def fir_rows(taps: np.ndarray, lead: int, dt: float, name: str) -> LearningFilte
     return rows[0] if len(rows) == 1 else rows
 
 
+@register
 class Arimoto(LearningOperator):
     r"""PD-type Arimoto law :math:`\Delta u(i) = \Gamma_p e(i) + \Gamma_d (e(i) - e(i-1)) / T`.
 
     Here :math:`e(i) = \delta y(i + r)` is the lifted error. ``p`` and ``d`` are scalars (square
     or single-output plants) or ``(nu, ny)`` matrices (e.g. a ``1 x 2`` row for position and
-    velocity errors).
+    velocity errors). Causal in the lifted pairing: :math:`L_0` is lower triangular.
 
     Attributes set by ``design``
     ----------------------------
@@ -73,17 +89,17 @@ class Arimoto(LearningOperator):
         ``(2, nu, ny)``: the gains of ``e(i)`` and ``e(i - 1)``.
     """
 
-    def __init__(self, p=0.0, d=0.0) -> None:
+    _tags = {"learning_filter": True, "causal": True}
+
+    def __init__(self, p: Gain = 0.0, d: Gain = 0.0) -> None:
         self.p = p
         self.d = d
-        as_real_array(type(self).__name__, "p", p)
-        as_real_array(type(self).__name__, "d", d)
+        _check_gain(type(self).__name__, "p", p)
+        _check_gain(type(self).__name__, "d", d)
 
-    def design(self, lifted: LiftedSystem) -> Arimoto:
-        """Build the lifted matrix and the learning filter for this trial."""
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
+        """The taps of ``e(i)`` and ``e(i - 1)`` and the learning filter for this trial."""
         owner = type(self).__name__
-        if not isinstance(lifted, LiftedSystem):
-            raise TypeError(f"{owner}.design: needs a LiftedSystem (see workbench.lift); got {type(lifted).__name__}")
         nu, ny, T = lifted.nu, lifted.ny, lifted.dt
         Gp = _gain(owner, "p", self.p, nu, ny)
         Gd = _gain(owner, "d", self.d, nu, ny)
@@ -91,9 +107,7 @@ class Arimoto(LearningOperator):
         c1 = -Gd / T  # multiplies e(i - 1)
         self.taps_ = np.stack([c0, c1])
         self.filter_ = fir_rows(self.taps_, lead=lifted.r, dt=T, name=owner)
-        self.lifted_ = lifted
-        self._L0 = None
-        return self
+        self._L0: np.ndarray | None = None
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         r"""``(L0, None)`` with :math:`L_0 = I_N \otimes (\Gamma_p + \Gamma_d/T) - S \otimes \Gamma_d/T`."""
@@ -103,7 +117,7 @@ class Arimoto(LearningOperator):
             self._L0 = np.kron(np.eye(N), self.taps_[0]) + np.kron(shift_matrix(N), self.taps_[1])
         return self._L0, None
 
-    def _increment(self, e, e_prev):
+    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
         return apply_rows(self.filter_, e, self.lifted_.r)
 
 
@@ -113,27 +127,32 @@ def apply_rows(filt, e: np.ndarray, shift: int) -> np.ndarray:
     return np.hstack([h.apply(e, shift=shift) for h in rows])
 
 
+@register
 class PType(Arimoto):
-    r"""P-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, \delta y_k(i + r)`."""
+    r"""P-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, \delta y_k(i + r)` (``Arimoto(p=gain)``).
 
-    def __init__(self, gain=1.0) -> None:
+    Problem files write the gain as ``p`` (``[[design]] kind = "PType"``).
+    """
+
+    def __init__(self, gain: Gain = 1.0) -> None:
         self.gain = gain
         super().__init__(p=gain, d=0.0)
 
-    def get_params(self):  # noqa: D102 - the constructor has one parameter
-        return {"gain": self.gain}
 
-
+@register
 class DType(Arimoto):
-    r"""D-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, (\delta y_k(i + r) - \delta y_k(i + r - 1)) / T`."""
+    r"""D-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, (\delta y_k(i + r) - \delta y_k(i + r - 1)) / T`
+    (``Arimoto(d=gain)``). Problem files write the gain as ``d``."""
 
-    def __init__(self, gain=1.0) -> None:
+    def __init__(self, gain: Gain = 1.0) -> None:
         self.gain = gain
         super().__init__(p=0.0, d=gain)
 
-    def get_params(self):  # noqa: D102
-        return {"gain": self.gain}
 
-
+@register
 class PDType(Arimoto):
     """PD-type law: ``Arimoto(p, d)`` under its usual name."""
+
+    def __init__(self, p: Gain = 0.0, d: Gain = 0.0) -> None:
+        super().__init__(p=p, d=d)
+

@@ -248,9 +248,12 @@ class LearningOperator(ABC):
         ref = reference(lifted.t_output) if callable(reference) else reference
         return as_trial_signal(owner, "reference", ref, lifted.N, lifted.ny)
 
+    @abstractmethod
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
-        """The design hook: compute the fitted attributes (names ending in ``_``) for ``lifted``."""
-        raise NotImplementedError(f"{type(self).__name__} implements no _design hook")  # TODO(H1): abstract
+        """The design hook: compute the fitted attributes (names ending in ``_``) for ``lifted``.
+
+        ``reference`` is already checked, ``(N, ny)`` on the output grid, or None.
+        """
 
     # ------------------------------------------------------------------ the update
     def update(self, u: Any, e: Any, history: Sequence[Any] | None = None) -> np.ndarray:

@@ -24,13 +24,26 @@ Two designs:
 
 from __future__ import annotations
 
+from abc import abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..exceptions import DimensionError
+from .._validation import positive_int
+from ..exceptions import ArgumentTypeError, DimensionError, NonFiniteError, OutOfRangeError, TimeDomainError
 from ..filters import LearningFilter
+from ..lifted import LiftedSystem
 from ..plants import Plant
+from .base import LearningOperator
+from .registry import register
+
+__all__ = [
+    "BezoutOperator", "OptimalBezoutOperator", "PositionVelocityDesign", "PseudoInverseOperator",
+    "bezout_operator", "channel_polynomials", "model_polynomials", "optimal_bezout_operator",
+    "pseudo_inverse_operator",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +89,17 @@ def model_polynomials(model: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     Computed in state space: :math:`g_j(z) = \det(zI - A + b c_j) - \det(zI - A)` for strictly
     proper channels (plus :math:`D_j \det(zI - A)`), which avoids a transfer-function conversion.
     """
+    if model.ny < 2:
+        raise DimensionError(f"model_polynomials: the model needs two outputs (position, velocity); got {model.ny}")
+    nums, d = channel_polynomials(model)
+    return nums[0], nums[1], d
+
+
+def channel_polynomials(model: Plant) -> tuple[list[np.ndarray], np.ndarray]:
+    r"""``([g_1, ..., g_ny], d_g)``: the numerator of every output of a single-input model over
+    :math:`d_g(z) = \det(zI - A)` (see :func:`model_polynomials`)."""
+    if model.nu != 1:
+        raise DimensionError(f"channel_polynomials: the model needs one input; got {model.nu}")
     A, b = model.A, model.B
     d = np.real(np.poly(A)) if model.nx else np.ones(1)
     nums = []
@@ -84,7 +108,7 @@ def model_polynomials(model: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         g = np.real(np.poly(A - b @ c)) - d  # det(zI - A + b c) - det(zI - A) = c adj(zI - A) b
         g = g + model.D[j, 0] * d
         nums.append(np.trim_zeros(np.where(np.abs(g) > 1e-13 * np.max(np.abs(g)), g, 0.0), "f"))
-    return nums[0], nums[1], d
+    return nums, d
 
 
 def bezout_operator(
@@ -246,3 +270,163 @@ def optimal_bezout_operator(
                           for k in range(1, m + 1))
     filt = LearningFilter.from_tf([h1, h2], [np.ones(1), np.ones(1)], dt, name=name)
     return PositionVelocityDesign(filt, filt.num[0].copy(), filt.num[1].copy(), np.ones(1), a, np.roots(a), "bezout")
+
+
+# --------------------------------------------------------------------------- the operators
+
+
+def _check_model(owner: str, model: object) -> None:
+    if model is not None and not isinstance(model, Plant):
+        raise ArgumentTypeError(f"{owner}: model must be a Plant or None (the trial's plant); got {type(model).__name__}")
+
+
+def _check_name(owner: str, name: object) -> None:
+    if not isinstance(name, str):
+        raise ArgumentTypeError(f"{owner}: name must be a str; got {type(name).__name__}")
+
+
+class _PositionVelocityOperator(LearningOperator):
+    r"""A row :math:`H = (h_1, h_2)` on the position and velocity errors of a single-input two-output joint,
+    :math:`u_{k+1} = u_k + h_1 e_{k,1} + h_2 e_{k,2}` (eq. (23)); ``filter_`` is the row and ``design_`` the
+    :class:`PositionVelocityDesign`. The model is ``model`` or the trial's plant."""
+
+    _tags = {"learning_filter": True, "multi_input": False}
+
+    def _more_tags(self) -> dict[str, Any]:
+        # polynomial rows lead by their degree: causal in the lifted pairing iff the lead is at most r
+        if not self.is_designed:
+            return {"causal": False}
+        return {"causal": self.filter_.lead <= self.lifted_.r}
+
+    def _model(self, lifted: LiftedSystem) -> Plant:
+        owner = f"{type(self).__name__}.design"
+        if lifted.nu != 1 or lifted.ny != 2:
+            raise DimensionError(f"{owner}: the trial needs one input and two outputs (position, velocity); got"
+                                 f" {lifted.nu} input(s), {lifted.ny} output(s)")
+        model = lifted.plant if self.model is None else self.model
+        if not np.isclose(model.require_discrete(owner), lifted.dt, rtol=1e-12, atol=0.0):
+            raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
+        return model
+
+    @abstractmethod
+    def _make(self, model: Plant, lifted: LiftedSystem) -> PositionVelocityDesign:
+        """The design for ``model`` (and, where the law needs it, the trial)."""
+
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
+        self.design_ = self._make(self._model(lifted), lifted)
+        self.filter_ = self.design_.filter
+        self._L0: np.ndarray | None = None
+
+    def lifted_matrices(self) -> tuple[np.ndarray, None]:
+        """``(filter_.lifted(N, shift=r), None)``: ``(N, 2N)``, sample-major columns."""
+        lifted = self._check_designed("lifted_matrices")
+        if self._L0 is None:
+            self._L0 = self.filter_.lifted(lifted.N, shift=lifted.r)
+        return self._L0, None
+
+    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
+        return self.filter_.apply(e, shift=self.lifted_.r)
+
+
+@register
+class BezoutOperator(_PositionVelocityOperator):
+    r"""Suzuki et al.'s position + velocity operator with the zeros of :math:`H G` placed: the solution of
+    :math:`h_1 g_1 + h_2 g_2 = a` (eq. (25)) for :math:`a(z)` with the zeros ``a_zeros`` (or :math:`a = d_g`,
+    :math:`H G = 1` on the model), by :func:`bezout_operator`.
+
+    Parameters
+    ----------
+    model : Plant, optional
+        The design model (one input, outputs position and velocity); by default the trial's plant.
+    a_zeros : sequence of float or complex, optional
+        The zeros of :math:`a(z)` (at most ``deg d_g``, complex ones in conjugate pairs).
+    name : str
+        The filter's name.
+    """
+
+    def __init__(self, model: Plant | None = None, a_zeros: Sequence[float] | np.ndarray | None = None,
+                 name: str = "position+velocity (Bezout)") -> None:
+        owner = type(self).__name__
+        self.model, self.a_zeros, self.name = model, a_zeros, name
+        _check_model(owner, model)
+        _check_name(owner, name)
+        if a_zeros is not None:
+            if isinstance(a_zeros, str) or not isinstance(a_zeros, Sequence | np.ndarray):
+                raise ArgumentTypeError(f"{owner}: a_zeros must be a sequence of zeros; got {type(a_zeros).__name__}")
+            z = np.asarray(a_zeros)
+            if z.ndim != 1 or not np.issubdtype(z.dtype, np.number) or np.issubdtype(z.dtype, np.bool_):
+                raise ArgumentTypeError(f"{owner}: a_zeros must be a 1-D sequence of real or complex numbers; got"
+                                        f" {a_zeros!r}")
+            if not np.all(np.isfinite(z)):
+                raise NonFiniteError(f"{owner}: a_zeros must be finite; got {a_zeros!r}")
+
+    def _make(self, model: Plant, lifted: LiftedSystem) -> PositionVelocityDesign:
+        return bezout_operator(model, a_zeros=self.a_zeros, name=self.name)
+
+
+@register
+class OptimalBezoutOperator(_PositionVelocityOperator):
+    r"""The Bezout operator whose :math:`a(z)` and free parameter minimise
+    :math:`\max_P \sup_\omega |1 - H P|` over plants (:func:`optimal_bezout_operator`).
+
+    Parameters
+    ----------
+    model : Plant, optional
+        The design model; by default the trial's plant.
+    evaluate_on : sequence of Plant, optional
+        The plants of the criterion; by default the trial's plant.
+    n_grid, q_degree : int
+        Frequencies of the criterion, degree of the free polynomial :math:`q`.
+    name : str
+        The filter's name.
+    """
+
+    def __init__(self, model: Plant | None = None, evaluate_on: Sequence[Plant] | None = None, n_grid: int = 2048,
+                 q_degree: int = 0, name: str = "position+velocity (Bezout, optimised)") -> None:
+        owner = type(self).__name__
+        self.model, self.evaluate_on, self.n_grid, self.q_degree, self.name = model, evaluate_on, n_grid, q_degree, name
+        _check_model(owner, model)
+        _check_name(owner, name)
+        if evaluate_on is not None:
+            if isinstance(evaluate_on, Plant) or not isinstance(evaluate_on, Sequence):
+                raise ArgumentTypeError(f"{owner}: evaluate_on must be a sequence of Plant; got"
+                                        f" {type(evaluate_on).__name__}")
+            for k, P in enumerate(evaluate_on):
+                if not isinstance(P, Plant):
+                    raise ArgumentTypeError(f"{owner}: evaluate_on[{k}] must be a Plant; got {type(P).__name__}")
+            if not evaluate_on:
+                raise DimensionError(f"{owner}: evaluate_on needs at least one plant (or None: the trial's plant)")
+        if positive_int(owner, "n_grid", n_grid) < 2:
+            raise OutOfRangeError(f"{owner}: n_grid must be >= 2; got {n_grid}")
+        if isinstance(q_degree, bool) or not isinstance(q_degree, int | np.integer):
+            raise ArgumentTypeError(f"{owner}: q_degree must be a non-negative integer; got {type(q_degree).__name__}")
+        if q_degree < 0:
+            raise OutOfRangeError(f"{owner}: q_degree must be >= 0; got {q_degree}")
+
+    def _make(self, model: Plant, lifted: LiftedSystem) -> PositionVelocityDesign:
+        plants = [lifted.plant] if self.evaluate_on is None else list(self.evaluate_on)
+        return optimal_bezout_operator(model, plants, n_grid=int(self.n_grid), q_degree=int(self.q_degree),
+                                       name=self.name)
+
+
+@register
+class PseudoInverseOperator(_PositionVelocityOperator):
+    r"""Eq. (28): :math:`H(z) = B_m^{+} (zI - A_m) C^{-1}` for a two-state model with invertible :math:`C`
+    (:func:`pseudo_inverse_operator`); :math:`H G_m = 1`.
+
+    Parameters
+    ----------
+    model : Plant, optional
+        The two-state design model; by default the trial's plant.
+    name : str
+        The filter's name.
+    """
+
+    def __init__(self, model: Plant | None = None, name: str = "position+velocity (pseudo-inverse)") -> None:
+        owner = type(self).__name__
+        self.model, self.name = model, name
+        _check_model(owner, model)
+        _check_name(owner, name)
+
+    def _make(self, model: Plant, lifted: LiftedSystem) -> PositionVelocityDesign:
+        return pseudo_inverse_operator(model, name=self.name)

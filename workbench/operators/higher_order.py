@@ -35,15 +35,22 @@ first trial.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
-from .._validation import as_real_array
-from ..exceptions import DimensionError
+from ..exceptions import ArgumentTypeError, ChoiceError, DimensionError
 from ..lifted import LiftedSystem
-from .arimoto import _gain, apply_rows, fir_rows, shift_matrix
+from .arimoto import Gain, _check_gain, _gain, apply_rows, fir_rows, shift_matrix
 from .base import LearningOperator
+from .registry import register
+
+__all__ = ["KimBien"]
+
+TIMES = ("discrete", "continuous")
 
 
+@register
 class KimBien(LearningOperator):
     r"""Kim and Bien's law (eq. (21) discrete, eq. (5) continuous on a fine grid).
 
@@ -55,6 +62,8 @@ class KimBien(LearningOperator):
     time : {"discrete", "continuous"}
         Which of the paper's two laws.
 
+    A two-trial law (``tags().two_trial``, ``n_past == 2``): ``update(u, e, history=[e_prev])``.
+
     Attributes set by ``design``
     ----------------------------
     filter_ : LearningFilter or list
@@ -63,21 +72,23 @@ class KimBien(LearningOperator):
         The map of the previous trial's error (:math:`L_1`).
     """
 
-    n_past = 2
+    # Suzuki's criterion is for one-trial laws: filter_ leaves out the e_(k-1) term, so no learning_filter tag
+    _tags = {"two_trial": True, "causal": True}
 
-    def __init__(self, gamma, lam=0.0, phi=0.0, theta=0.0, time: str = "discrete") -> None:
+    def __init__(self, gamma: Gain, lam: Gain = 0.0, phi: Gain = 0.0, theta: Gain = 0.0,
+                 time: Literal["discrete", "continuous"] = "discrete") -> None:
         owner = type(self).__name__
-        for name, v in (("gamma", gamma), ("lam", lam), ("phi", phi), ("theta", theta)):
-            as_real_array(owner, name, v)
-        if time not in ("discrete", "continuous"):
-            raise ValueError(f"{owner}: time must be 'discrete' or 'continuous'; got {time!r}")
         self.gamma, self.lam, self.phi, self.theta, self.time = gamma, lam, phi, theta, time
+        for name, v in (("gamma", gamma), ("lam", lam), ("phi", phi), ("theta", theta)):
+            _check_gain(owner, name, v)
+        if not isinstance(time, str):
+            raise ArgumentTypeError(f"{owner}: time must be 'discrete' or 'continuous' (a str); got {type(time).__name__}")
+        if time not in TIMES:
+            raise ChoiceError(f"{owner}: time must be 'discrete' or 'continuous'; got {time!r}")
 
-    def design(self, lifted: LiftedSystem) -> KimBien:
-        """Build the lifted matrices and filters; the plant needs relative degree one."""
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
+        """The lifted matrices' taps and filters; the plant needs relative degree one."""
         owner = type(self).__name__
-        if not isinstance(lifted, LiftedSystem):
-            raise TypeError(f"{owner}.design: needs a LiftedSystem; got {type(lifted).__name__}")
         if lifted.r != 1:
             raise DimensionError(
                 f"{owner}.design: the law needs CB nonsingular (relative degree 1); the plant"
@@ -96,9 +107,7 @@ class KimBien(LearningOperator):
         self.taps_previous_ = np.stack([np.zeros((nu, ny)), -G @ Pm @ Tm])
         self.filter_ = fir_rows(self.taps_, lead=1, dt=h, name=f"{owner} L0")
         self.filter_previous_ = fir_rows(self.taps_previous_, lead=1, dt=h, name=f"{owner} L1")
-        self.lifted_ = lifted
-        self._L = None
-        return self
+        self._L: tuple[np.ndarray, np.ndarray] | None = None
 
     def lifted_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """``(L0, L1)`` of the module docstring."""
@@ -110,7 +119,7 @@ class KimBien(LearningOperator):
             self._L = (L0, L1)
         return self._L
 
-    def _increment(self, e, e_prev):
+    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
         du = apply_rows(self.filter_, e, 1)
         if e_prev is not None:
             du = du + apply_rows(self.filter_previous_, e_prev, 1)

@@ -27,18 +27,45 @@ The frequency-domain inverse, an FIR filter that minimises Suzuki et al.'s crite
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.linalg.lapack as lapack
 
-from .._validation import as_real_array, as_trial_signal
-from ..exceptions import DimensionError, InaccurateSolutionWarning, SolverFailure, TimeDomainError, WorkbenchError
+from .._validation import as_real_array
+from ..convex import KKTCertificate
+from ..exceptions import (
+    ArgumentError,
+    ArgumentTypeError,
+    CapabilityError,
+    DimensionError,
+    InaccurateSolutionWarning,
+    OutOfRangeError,
+    SolverFailure,
+    TimeDomainError,
+    WorkbenchError,
+)
 from ..filters import LearningFilter
 from ..lifted import LiftedSystem, lift, unvec, vec
 from ..plants import Plant
 from .base import LearningOperator
-from .norm_optimal import NormOptimal
+from .norm_optimal import BoundsLike, NormOptimal, check_bounds
+from .registry import register
+
+__all__ = ["CONDITION_LIMIT", "ModelInverse", "StableInverseLaw", "condition_number"]
+
+
+def _check_model(owner: str, model: object) -> None:
+    if model is not None and not isinstance(model, Plant):
+        raise ArgumentTypeError(f"{owner}: model must be a Plant or None; got {type(model).__name__}")
+
+
+def _scalar(owner: str, name: str, value: object) -> float:
+    """A finite real scalar (``ArgumentTypeError`` for a non-number, ``NonFiniteError`` for NaN / inf)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating | np.ndarray):
+        raise ArgumentTypeError(f"{owner}: {name} must be a real number; got {type(value).__name__} {value!r}")
+    return float(as_real_array(owner, name, value, ndim=0))
 
 #: Above this condition number of the lifted model, the inverse loses more than half of the
 #: double-precision digits and :class:`ModelInverse` warns.
@@ -61,6 +88,7 @@ def condition_number(G: np.ndarray, lower_triangular: bool = False) -> float:
     return float("inf") if rcond == 0.0 else float(1.0 / rcond)
 
 
+@register
 class ModelInverse(LearningOperator):
     r"""The lifted model inverse :math:`u_{k+1} = Q_f(u_k + \gamma \hat G^{-1} e_k)` and its
     regularised form (see the module docstring).
@@ -94,37 +122,53 @@ class ModelInverse(LearningOperator):
     """
 
     def __init__(self, model: Plant | None = None, rho: float = 0.0, gain: float = 1.0,
-                 q_filter: LearningFilter | None = None, bounds=None, rate_bounds=None, output_bounds=None,
-                 solver: str = "CLARABEL", condition_limit: float = CONDITION_LIMIT) -> None:
+                 q_filter: LearningFilter | None = None, bounds: BoundsLike = None, rate_bounds: BoundsLike = None,
+                 output_bounds: BoundsLike = None, solver: str = "CLARABEL",
+                 condition_limit: float = CONDITION_LIMIT) -> None:
         owner = type(self).__name__
-        if model is not None and not isinstance(model, Plant):
-            raise TypeError(f"{owner}: model must be a Plant; got {type(model).__name__}")
-        self.model = model
-        self.rho = float(as_real_array(owner, "rho", rho, ndim=0))
-        if self.rho < 0:
-            raise ValueError(f"{owner}: rho must be >= 0; got {rho}")
-        self.gain = float(as_real_array(owner, "gain", gain, ndim=0))
-        if self.gain <= 0:
-            raise ValueError(f"{owner}: gain must be > 0; got {gain}")
-        if q_filter is not None and (not isinstance(q_filter, LearningFilter) or q_filter.channels != 1):
-            raise DimensionError(f"{owner}: q_filter must be a one-channel LearningFilter; got {q_filter!r}")
-        self.q_filter = q_filter
+        self.model, self.rho, self.gain, self.q_filter = model, rho, gain, q_filter
         self.bounds, self.rate_bounds, self.output_bounds = bounds, rate_bounds, output_bounds
-        if self.constrained and self.gain != 1.0:
-            raise ValueError(f"{owner}: with constraints the increment is the programme's optimum; gain must be 1")
-        self.solver = solver
-        self.condition_limit = float(condition_limit)
+        self.solver, self.condition_limit = solver, condition_limit
+        _check_model(owner, model)
+        if _scalar(owner, "rho", rho) < 0:
+            raise OutOfRangeError(f"{owner}: rho must be >= 0; got {rho}")
+        if _scalar(owner, "gain", gain) <= 0:
+            raise OutOfRangeError(f"{owner}: gain must be > 0; got {gain}")
+        if q_filter is not None and not isinstance(q_filter, LearningFilter):
+            raise ArgumentTypeError(f"{owner}: q_filter must be a LearningFilter or None; got {type(q_filter).__name__}")
+        if q_filter is not None and q_filter.channels != 1:
+            raise DimensionError(f"{owner}: q_filter must be a one-channel LearningFilter; got {q_filter!r}")
+        for name, v in (("bounds", bounds), ("rate_bounds", rate_bounds), ("output_bounds", output_bounds)):
+            check_bounds(owner, name, v)
+        if self.constrained and float(gain) != 1.0:
+            raise ArgumentError(f"{owner}: with constraints the increment is the programme's optimum; gain must be 1;"
+                                f" got {gain}")
+        if not isinstance(solver, str):
+            raise ArgumentTypeError(f"{owner}: solver must be a cvxpy solver name (a str); got {type(solver).__name__}")
+        if isinstance(condition_limit, bool) or not isinstance(condition_limit, int | float | np.integer | np.floating):
+            raise ArgumentTypeError(f"{owner}: condition_limit must be a real number (inf: never warn); got"
+                                    f" {type(condition_limit).__name__}")
+        if not float(condition_limit) > 0:  # NaN fails too
+            raise OutOfRangeError(f"{owner}: condition_limit must be > 0 (inf: never warn); got {condition_limit}")
 
     @property
     def constrained(self) -> bool:
         """True if any constraint is set."""
         return any(c is not None for c in (self.bounds, self.rate_bounds, self.output_bounds))
 
-    def design(self, lifted: LiftedSystem, reference=None) -> ModelInverse:
+    @property
+    def _exact(self) -> bool:
+        return float(self.rho) == 0.0 and not self.constrained
+
+    def _more_tags(self) -> dict[str, Any]:
+        # the exact inverse of a block lower-triangular lifted model is block lower triangular
+        return {"linear": self.q_filter is None and not self.constrained, "constrained": self.constrained,
+                "causal": self._exact and self.q_filter is None,
+                "uses_reference": self.output_bounds is not None, "requires_reference": self.output_bounds is not None}
+
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         """Lift the model over the trial, check its conditioning and factor (or pose) the inverse."""
         owner = f"{type(self).__name__}.design"
-        if not isinstance(lifted, LiftedSystem):
-            raise TypeError(f"{owner}: expected a LiftedSystem (use workbench.lift); got {type(lifted).__name__}")
         model = lifted.plant if self.model is None else self.model
         if model.dt != lifted.plant.dt:
             raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
@@ -148,7 +192,7 @@ class ModelInverse(LearningOperator):
                 f"{owner}: the trial starts from x0 != 0 but the model has {model.nx} states, the plant"
                 f" {lifted.plant.nx}: the model's initial state is unknown"
             )
-        exact = self.rho == 0.0 and not self.constrained
+        exact = self._exact
         if exact and lifted.nu != lifted.ny:
             raise DimensionError(
                 f"{owner}: the exact inverse needs as many inputs as outputs (got {lifted.nu}, {lifted.ny}); use rho > 0"
@@ -161,15 +205,16 @@ class ModelInverse(LearningOperator):
         G = ml.G
         siso = lifted.nu == lifted.ny == 1
         self.condition_ = condition_number(G, lower_triangular=siso)
+        limit = float(self.condition_limit)
         if exact and not np.isfinite(self.condition_):
             raise SolverFailure(f"{owner}: the lifted model is singular (condition number inf); use rho > 0")
-        if exact and self.condition_ > self.condition_limit:  # the regularised forms are well posed
+        if exact and self.condition_ > limit:  # the regularised forms are well posed
             warnings.warn(
                 f"{owner}: the lifted model{' ' + model.name if model.name else ''} over N = {lifted.N} samples has"
                 f" condition number"
-                f" {self.condition_:.3g} (> {self.condition_limit:.0e}): its inverse amplifies rounding errors by that"
+                f" {self.condition_:.3g} (> {limit:.0e}): its inverse amplifies rounding errors by that"
                 " factor (a zero outside the unit circle makes it grow like |z0|^N); use rho > 0, a shorter trial"
-                " or stable inversion", InaccurateSolutionWarning, stacklevel=2,
+                " or stable inversion", InaccurateSolutionWarning, stacklevel=3,
             )
         self.model_lifted_ = ml
         self.inner_: NormOptimal | None = None
@@ -177,35 +222,31 @@ class ModelInverse(LearningOperator):
         if exact:
             self._lu = None if siso else sla.lu_factor(G)
         else:
-            self.inner_ = NormOptimal(Q=1.0, R=self.rho, bounds=self.bounds,
+            self.inner_ = NormOptimal(Q=1.0, R=float(self.rho), bounds=self.bounds,
                                       rate_bounds=self.rate_bounds, output_bounds=self.output_bounds,
                                       solver=self.solver)
             self.inner_.design(ml, reference=reference)
-        self.lifted_ = lifted
-        return self
 
     def _inverse_increment(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
         """:math:`\\gamma \\hat G^{-1} e` (or the programme's optimum) as an ``(N, nu)`` signal."""
+        gain = float(self.gain)
         if self.inner_ is not None:
-            return self.gain * (self.inner_.update(u, e) - u)  # gain is 1 with constraints
+            return gain * (self.inner_.update(u, e) - u)  # gain is 1 with constraints
         G = self.model_lifted_.G
         ev = vec(e)
         du = sla.solve_triangular(G, ev, lower=True) if self._lu is None else sla.lu_solve(self._lu, ev)
-        return self.gain * unvec(du, self.lifted_.nu)
+        return gain * unvec(du, self.lifted_.nu)
 
-    def update(self, u, e, history=None) -> np.ndarray:
+    def _update(self, u: np.ndarray, e: np.ndarray, history: list[np.ndarray]) -> np.ndarray:
         """:math:`Q_f(u_k + \\Delta u)`; see the class docstring."""
-        lifted = self._check_designed("update")
-        name = type(self).__name__ + ".update"
-        u = as_trial_signal(name, "u", u, lifted.N, lifted.nu)
-        e = as_trial_signal(name, "e", e, lifted.N, lifted.ny)
+        lifted = self.lifted_
         nxt = u + self._inverse_increment(u, e)
         if self.q_filter is not None:
             nxt = np.hstack([self.q_filter.apply(nxt[:, [j]]) for j in range(lifted.nu)])
         return nxt
 
     @property
-    def certificate_(self):
+    def certificate_(self) -> KKTCertificate:
         """The KKT certificate of the last programme solve (regularised or constrained form only)."""
         if self.inner_ is None:
             raise WorkbenchError(f"{type(self).__name__}: the exact inverse is a triangular solve; it has no certificate")
@@ -215,16 +256,18 @@ class ModelInverse(LearningOperator):
         r"""``(L0, None)`` with :math:`L_0 = \gamma \hat G^{-1}` or :math:`(\hat G^T \hat G + \rho I)^{-1} \hat G^T`."""
         self._check_designed("lifted_matrices")
         if self.q_filter is not None:
-            raise WorkbenchError(f"{type(self).__name__}: with a Q-filter, u_(k+1) = Q_f u_k + ...: no (L0, L1) form")
+            raise CapabilityError(f"{type(self).__name__}: with a Q-filter, u_(k+1) = Q_f u_k + ...: no (L0, L1) form"
+                                  " (tags().linear is False)")
         if self.inner_ is not None:
             L0, _ = self.inner_.lifted_matrices()
-            return self.gain * L0, None
+            return float(self.gain) * L0, None
         G = self.model_lifted_.G
         eye = np.eye(G.shape[0])
         inv = sla.solve_triangular(G, eye, lower=True) if self._lu is None else sla.lu_solve(self._lu, eye)
-        return self.gain * inv, None
+        return float(self.gain) * inv, None
 
 
+@register
 class StableInverseLaw(LearningOperator):
     r"""Stable inversion as a learning law for a sampled plant (Wang and Chen's eq. (19) in discrete time):
 
@@ -239,42 +282,41 @@ class StableInverseLaw(LearningOperator):
     diverges numerically. The pre-actuation dropped at the last update is ``dropped_``.
     """
 
+    _tags = {"multi_input": False, "multi_output": False}
+
     def __init__(self, model: Plant | None = None, gain: float = 1.0) -> None:
         owner = type(self).__name__
-        if model is not None and not isinstance(model, Plant):
-            raise TypeError(f"{owner}: model must be a Plant; got {type(model).__name__}")
-        self.model = model
-        self.gain = float(as_real_array(owner, "gain", gain, ndim=0))
-        if self.gain <= 0:
-            raise ValueError(f"{owner}: gain must be > 0; got {gain}")
+        self.model, self.gain = model, gain
+        _check_model(owner, model)
+        if _scalar(owner, "gain", gain) <= 0:
+            raise OutOfRangeError(f"{owner}: gain must be > 0; got {gain}")
 
-    def design(self, lifted: LiftedSystem) -> StableInverseLaw:
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         owner = f"{type(self).__name__}.design"
         model = lifted.plant if self.model is None else self.model
-        if lifted.nu != 1 or lifted.ny != 1 or model.nu != 1 or model.ny != 1:
-            raise DimensionError(f"{owner}: one input and one output only")
-        if model.dt != lifted.plant.dt or model.relative_degree != lifted.r:
-            raise DimensionError(f"{owner}: the model must share the trial's sampling period and relative degree")
+        if model.nu != 1 or model.ny != 1:
+            raise DimensionError(f"{owner}: the model must have one input and one output; got {model.nu}, {model.ny}")
+        if model.dt != lifted.plant.dt:
+            raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
+        if model.relative_degree != lifted.r:
+            raise DimensionError(f"{owner}: the model's relative degree {model.relative_degree} differs from the"
+                                 f" trial's {lifted.r}")
         self._model = model
-        self.lifted_ = lifted
-        return self
 
-    def update(self, u, e, history=None) -> np.ndarray:
+    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
+        """:math:`\\gamma \\hat H e` over the trial; the pre-actuation before sample 0 is dropped (``dropped_``)."""
         from ..inversion import stable_inverse_discrete
 
-        lifted = self._check_designed("update")
-        name = type(self).__name__ + ".update"
-        u = as_trial_signal(name, "u", u, lifted.N, 1)
-        e = as_trial_signal(name, "e", e, lifted.N, 1)
+        N = self.lifted_.N
         res = stable_inverse_discrete(self._model, e[:, 0])
-        i0 = int(round(-res.t[0] / lifted.dt))  # samples of pre-actuation
-        du = res.u[i0:i0 + lifted.N]
+        i0 = int(round(-res.t[0] / self.lifted_.dt))  # samples of pre-actuation
+        du = res.u[i0:i0 + N]
         self.dropped_ = float(np.max(np.abs(res.u[:i0]))) if i0 else 0.0
-        return u + self.gain * du[:, None]
+        return float(self.gain) * du[:, None]
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         """The update is linear in ``e``: its matrix, column by column (``N`` inverses)."""
         lifted = self._check_designed("lifted_matrices")
         N = lifted.N
-        cols = [self.update(np.zeros((N, 1)), np.eye(N)[:, [j]])[:, 0] for j in range(N)]
-        return np.column_stack(cols), None
+        eye = np.eye(N)
+        return np.column_stack([self._increment(eye[:, [j]], None)[:, 0] for j in range(N)]), None

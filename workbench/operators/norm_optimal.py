@@ -25,12 +25,14 @@ programme is posed once in cvxpy and re-solved by clarabel each trial
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
+from typing import Any, Literal
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .._validation import as_real_array, as_trial_signal
+from .._validation import as_real_array
 from ..convex import (
     BandedKKT,
     Bounds,
@@ -43,19 +45,74 @@ from ..convex import (
     block_weights,
     lifted_programme,
 )
-from ..exceptions import DimensionError, NotDesignedError, SolverFailure, WorkbenchError
+from ..exceptions import (
+    ArgumentTypeError,
+    CapabilityError,
+    ChoiceError,
+    DimensionError,
+    NonFiniteError,
+    NotDesignedError,
+    OutOfRangeError,
+    SolverFailure,
+)
 from ..lifted import LiftedSystem, unvec, vec
 from .base import LearningOperator
+from .registry import register
+
+__all__ = ["FORMULATIONS", "NormOptimal", "difference_matrix"]
 
 FORMULATIONS = ("auto", "dense", "sparse")
 
+#: A weight: a scalar, per-channel diagonal, matrix, or per-sample array (:func:`~workbench.convex.block_weights`).
+Weight = float | Sequence[float] | Sequence[Sequence[float]] | np.ndarray
+#: Bounds on a trial signal: ``Bounds(lower, upper)`` or a ``(lower, upper)`` pair of scalars or arrays.
+BoundsLike = Bounds | tuple[float, float] | Sequence[float] | None
 
-def _bounds(owner: str, name: str, value) -> Bounds | None:
+
+def _bounds(owner: str, name: str, value: object) -> Bounds | None:
+    """``value`` as :class:`~workbench.convex.Bounds` (None stays None); a pair is ``Bounds(lower, upper)``."""
     if value is None or isinstance(value, Bounds):
         return value
     if isinstance(value, tuple | list) and len(value) == 2:
         return Bounds(value[0], value[1])
-    raise DimensionError(f"{owner}: {name} must be Bounds(lower, upper) or a (lower, upper) pair; got {value!r}")
+    if isinstance(value, tuple | list):
+        raise DimensionError(f"{owner}: {name} must be Bounds(lower, upper) or a (lower, upper) pair; got {len(value)}"
+                             " values")
+    raise ArgumentTypeError(f"{owner}: {name} must be Bounds(lower, upper) or a (lower, upper) pair; got"
+                            f" {type(value).__name__}")
+
+
+def check_bounds(owner: str, name: str, value: object) -> Bounds | None:
+    """Validate bounds where their shape does not need the trial: real numbers (``-inf``/``inf`` free a
+    side, NaN refused)."""
+    b = _bounds(owner, name, value)
+    if b is None:
+        return None
+    for side, v in (("lower", b.lower), ("upper", b.upper)):
+        if v is None:
+            continue
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise ArgumentTypeError(f"{owner}: {name}.{side} must be real numbers; got {type(v).__name__}") from None
+        if np.isnan(a).any():
+            raise NonFiniteError(f"{owner}: {name}.{side} holds NaN")
+    return b  # lower <= upper is checked sample by sample at design (InfeasibleError names the sample)
+
+
+def check_weight(owner: str, name: str, W: object) -> None:
+    """A weight is real, finite and, where its layout is known without the trial, positive semidefinite:
+    a scalar ``>= 0``, a vector (a diagonal) ``>= 0``, ``(N, w, w)`` blocks symmetric PSD (a 2-D array
+    is a matrix or a per-sample diagonal: checked at design by :func:`~workbench.convex.block_weights`)."""
+    w = as_real_array(owner, name, W)
+    if w.ndim in (0, 1) and np.any(w < 0):
+        raise OutOfRangeError(f"{owner}: {name} must be >= 0 (a positive semidefinite weight); got min {w.min():.6g}")
+    if w.ndim == 3:
+        if w.shape[1] != w.shape[2]:
+            raise DimensionError(f"{owner}: {name} blocks must be square; got shape {w.shape}")
+        block_weights(owner, name, w, w.shape[0], w.shape[1], definite=False)
+    if w.ndim > 3:
+        raise DimensionError(f"{owner}: {name} must have at most 3 dimensions; got shape {w.shape}")
 
 
 def difference_matrix(N: int, width: int) -> sp.csr_matrix:
@@ -64,6 +121,7 @@ def difference_matrix(N: int, width: int) -> sp.csr_matrix:
     return sp.kron(D, sp.identity(width), format="csr")
 
 
+@register
 class NormOptimal(LearningOperator):
     r"""Norm-optimal ILC, :math:`\min \|e_{k+1}\|_Q^2 + \|u_{k+1}-u_k\|_R^2 (+ \|u_{k+1}\|_S^2)`.
 
@@ -105,50 +163,54 @@ class NormOptimal(LearningOperator):
     status_, objective_, predicted_error_, solve_time_, solver_time_
     """
 
-    def __init__(self, Q=1.0, R=1e-4, S=None, bounds=None, rate_bounds=None, output_bounds=None,
-                 inequalities=None, solver: str = "CLARABEL", formulation: str = "auto",
-                 solver_options: dict | None = None) -> None:
+    _tags = {"causal": False}
+
+    def __init__(self, Q: Weight = 1.0, R: Weight = 1e-4, S: Weight | None = None, bounds: BoundsLike = None,
+                 rate_bounds: BoundsLike = None, output_bounds: BoundsLike = None,
+                 inequalities: tuple[np.ndarray | sp.spmatrix, np.ndarray] | None = None, solver: str = "CLARABEL",
+                 formulation: Literal["auto", "dense", "sparse"] = "auto",
+                 solver_options: Mapping[str, Any] | None = None) -> None:
         owner = type(self).__name__
-        self.Q = Q
-        self.R = R
-        self.S = S
-        for name, v in (("Q", Q), ("R", R)) + ((("S", S),) if S is not None else ()):
-            as_real_array(owner, name, v)
-        self.bounds = _bounds(owner, "bounds", bounds)
-        self.rate_bounds = _bounds(owner, "rate_bounds", rate_bounds)
-        self.output_bounds = _bounds(owner, "output_bounds", output_bounds)
-        if inequalities is not None and (not isinstance(inequalities, tuple | list) or len(inequalities) != 2):
-            raise DimensionError(f"{owner}: inequalities must be a pair (F, g) for F vec(u) <= g")
+        self.Q, self.R, self.S = Q, R, S
+        self.bounds, self.rate_bounds, self.output_bounds = bounds, rate_bounds, output_bounds
         self.inequalities = inequalities
+        self.solver, self.formulation, self.solver_options = solver, formulation, solver_options
+        for name, v in (("Q", Q), ("R", R)) + ((("S", S),) if S is not None else ()):
+            check_weight(owner, name, v)
+        for name, v in (("bounds", bounds), ("rate_bounds", rate_bounds), ("output_bounds", output_bounds)):
+            check_bounds(owner, name, v)
+        if inequalities is not None and (not isinstance(inequalities, tuple | list) or len(inequalities) != 2):
+            raise ArgumentTypeError(f"{owner}: inequalities must be a pair (F, g) for F vec(u) <= g; got"
+                                    f" {type(inequalities).__name__}")
+        if not isinstance(solver, str):
+            raise ArgumentTypeError(f"{owner}: solver must be a cvxpy solver name (a str); got {type(solver).__name__}")
+        if not isinstance(formulation, str):
+            raise ArgumentTypeError(f"{owner}: formulation must be one of {FORMULATIONS}; got {type(formulation).__name__}")
         if formulation not in FORMULATIONS:
-            raise ValueError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
-        self.formulation = formulation
-        self.solver = solver
-        self.solver_options = solver_options
+            raise ChoiceError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
+        if solver_options is not None and not isinstance(solver_options, Mapping):
+            raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
 
     @property
     def constrained(self) -> bool:
         """True if any constraint is set (then each update is a solver call)."""
         return any(c is not None for c in (self.bounds, self.rate_bounds, self.output_bounds, self.inequalities))
 
+    def _more_tags(self) -> dict[str, Any]:
+        # with S the update is affine in u_k (no (L0, L1) form); with constraints it is a programme's optimum
+        return {"linear": not self.constrained and self.S is None, "constrained": self.constrained,
+                "uses_reference": self.output_bounds is not None, "requires_reference": self.output_bounds is not None}
+
     # ------------------------------------------------------------------ design
-    def design(self, lifted: LiftedSystem, reference=None) -> NormOptimal:
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         """Build the programme (and factor it, without constraints) for one trial."""
         owner = f"{type(self).__name__}.design"
-        if not isinstance(lifted, LiftedSystem):
-            raise TypeError(f"{owner}: expected a LiftedSystem (use workbench.lift); got {type(lifted).__name__}")
         t0 = time.perf_counter()
         N, nu, ny = lifted.N, lifted.nu, lifted.ny
         Q = block_weights(owner, "Q", self.Q, N, ny, definite=False)
         R = block_weights(owner, "R", self.R, N, nu, definite=False)
         S = None if self.S is None else block_weights(owner, "S", self.S, N, nu, definite=False)
-        ref = None
-        if self.output_bounds is not None:
-            if reference is None:
-                raise WorkbenchError(
-                    f"{owner}: output_bounds constrain y_d - e_(k+1); pass the reference: design(lifted, reference)"
-                )
-            ref = vec(as_trial_signal(owner, "reference", reference, N, ny))
+        ref = None if self.output_bounds is None else vec(reference)  # requires_reference: checked by design
         families = self._families(owner, N, nu, ny, ref)
         # benchmarks/noilc.py: the sparse programme is faster than the dense one from N = 50 up,
         # and the banded solve faster than the Cholesky one at every N measured
@@ -162,7 +224,7 @@ class NormOptimal(LearningOperator):
         self._L0: np.ndarray | None = None
         if self.constrained:
             self.method_ = "cvxpy"
-            self._solver = ConvexProgramme(qp, self.solver, self.solver_options)
+            self._solver = ConvexProgramme(qp, self.solver, dict(self.solver_options or {}))
         elif form == "dense":
             self.method_ = "cholesky"
             try:
@@ -172,21 +234,21 @@ class NormOptimal(LearningOperator):
         else:
             self.method_ = "banded"
             self._solver = BandedKKT(qp)
-        self.lifted_ = lifted
         self.setup_time_ = time.perf_counter() - t0
-        return self
 
     def _families(self, owner: str, N: int, nu: int, ny: int, ref: np.ndarray | None):
         """The constraint families as a function of the output map ``Y`` and input map ``E_u``."""
         specs = []
-        if self.bounds is not None:
-            lo, hi = self.bounds.arrays(owner, "bounds", N, nu)
+        bounds, rate_bounds, output_bounds = (_bounds(owner, n, v) for n, v in (
+            ("bounds", self.bounds), ("rate_bounds", self.rate_bounds), ("output_bounds", self.output_bounds)))
+        if bounds is not None:
+            lo, hi = bounds.arrays(owner, "bounds", N, nu)
             specs.append(("input bounds", None, lo, hi, lambda u, e: u))
-        if self.rate_bounds is not None:
+        if rate_bounds is not None:
             if N < 2:
                 raise DimensionError(f"{owner}: rate_bounds need a trial of at least 2 samples")
             Dm = difference_matrix(N, nu)
-            lo, hi = self.rate_bounds.arrays(owner, "rate_bounds", N - 1, nu)
+            lo, hi = rate_bounds.arrays(owner, "rate_bounds", N - 1, nu)
             specs.append(("rate bounds", Dm, lo, hi, lambda u, e, Dm=Dm: Dm @ u))
         if self.inequalities is not None:
             F, g = self.inequalities
@@ -198,8 +260,8 @@ class NormOptimal(LearningOperator):
                 )
             specs.append(("linear inequalities", F, np.full(g.size, -np.inf), g, lambda u, e, F=F: F @ u))
         out_spec = None
-        if self.output_bounds is not None:
-            lo, hi = self.output_bounds.arrays(owner, "output_bounds", N, ny)
+        if output_bounds is not None:
+            lo, hi = output_bounds.arrays(owner, "output_bounds", N, ny)
             out_spec = (lo, hi)
 
         def families(Y, Eu):
@@ -214,12 +276,9 @@ class NormOptimal(LearningOperator):
         return families
 
     # ------------------------------------------------------------------ update
-    def update(self, u, e, history=None) -> np.ndarray:
+    def _update(self, u: np.ndarray, e: np.ndarray, history: list[np.ndarray]) -> np.ndarray:
         """Solve the trial's programme; sets ``certificate_``, ``status_``, ``objective_``, times."""
-        lifted = self._check_designed("update")
-        name = type(self).__name__ + ".update"
-        u = as_trial_signal(name, "u", u, lifted.N, lifted.nu)
-        e = as_trial_signal(name, "e", e, lifted.N, lifted.ny)
+        lifted = self.lifted_
         uv, ev = vec(u), vec(e)
         sol = self._solve(uv, ev)
         qp = self.programme_
@@ -255,16 +314,14 @@ class NormOptimal(LearningOperator):
         assert self._solver is not None
         return self._solver.solve(u, e)
 
-    def _increment(self, e, e_prev):  # pragma: no cover - update is overridden
-        raise NotImplementedError
-
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         r"""``(L0, None)`` with :math:`L_0 = (G^T Q G + R)^{-1} G^T Q` (unconstrained, ``S = 0`` only)."""
         lifted = self._check_designed("lifted_matrices")
         if self.constrained:
-            raise WorkbenchError(f"{type(self).__name__}: a constrained update is not a linear law (no L0)")
+            raise CapabilityError(f"{type(self).__name__}: a constrained update is not a linear law (no L0;"
+                                  " tags().linear is False)")
         if self.S is not None:
-            raise WorkbenchError(
+            raise CapabilityError(
                 f"{type(self).__name__}: with S the update is affine in u_k, u_(k+1) = (I - M S) u_k + L0 e_k;"
                 " it has no (L0, L1) form"
             )

@@ -43,10 +43,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._validation import as_real_array, positive_int
+from ..convex import SOCPCertificate, check_status
 from ..exceptions import (
+    ArgumentTypeError,
     DimensionError,
     InaccurateSolutionWarning,
     NonFiniteError,
+    OutOfRangeError,
     SolverFailure,
     TimeDomainError,
     UnstableSystemError,
@@ -56,6 +59,9 @@ from ..lifted import LiftedSystem
 from ..plants import Plant
 from ..stability import CriterionResult, learning_criterion
 from .base import LearningOperator
+from .registry import register
+
+__all__ = ["OptimalFilter", "OptimalFirResult", "SOCPCertificate", "design_grid", "optimal_fir"]
 
 #: Decades of logarithmic grid below the Nyquist frequency (added to the linear grid).
 LOG_DECADES = 4.0
@@ -66,55 +72,11 @@ EXCHANGE_TOL = 1e-9
 #: At most this many SOCPs in the exchange method.
 MAX_EXCHANGES = 50
 
+#: ``uncertainty`` of :func:`optimal_fir`: a weight, a function of the frequencies, or None.
 Uncertainty = float | Callable[[np.ndarray], np.ndarray] | None
 
 
 # --------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class SOCPCertificate:
-    r"""Our own check of the Karush-Kuhn-Tucker conditions of the SOCP at cvxpy's primal-dual point.
-
-    The problem is :math:`\min c^T y` s.t. :math:`s_i = M_i y + q_i \in K_i`, the second-order cones of
-    every grid point (those the exchange method left out count with zero duals), with the taps scaled to
-    unit RMS gain per channel as given to the solver, in all tap coordinates,
-    with Lagrangian :math:`c^T y - \sum_i z_i^T s_i` and :math:`z_i \in K_i`: that is cvxpy's sign
-    convention for ``cp.SOC`` duals (checked: ``dual_value`` lies in the cone itself, not its
-    negative). Every field is a relative residual (0 at an exact optimum):
-
-    Attributes
-    ----------
-    stationarity_t : float
-        :math:`|1 - \sum_i (M_i^T z_i)_t|` over the larger of 1 and the sum of the absolute values of
-        its terms (the taps are scaled to unit RMS gain, so 1 is the scale of every term).
-    stationarity_taps : float
-        The same, largest over the tap variables.
-    stationarity_slack : float
-        The same over the slacks :math:`s \ge |HG|` of ``uncertainty`` (0 without it).
-    primal_feasibility : float
-        :math:`\max_i (\|s_{i,1}\| - s_{i,0})^+` over :math:`\max(1, \max |s|)`.
-    dual_feasibility : float
-        :math:`\max_i (\|z_{i,1}\| - z_{i,0})^+` over :math:`\max(1, \max |z|)`.
-    complementary_slackness : float
-        :math:`\sum_i |z_i^T s_i|` over :math:`\max(1, |t|)`.
-    duality_gap : float
-        :math:`|c^T y + \sum_i z_i^T q_i|` (primal minus dual objective) over :math:`\max(1, |t|)`.
-    """
-
-    stationarity_t: float
-    stationarity_taps: float
-    stationarity_slack: float
-    primal_feasibility: float
-    dual_feasibility: float
-    complementary_slackness: float
-    duality_gap: float
-
-    @property
-    def max_residual(self) -> float:
-        """The largest of the residuals."""
-        return max(self.stationarity_t, self.stationarity_taps, self.stationarity_slack, self.primal_feasibility,
-                   self.dual_feasibility, self.complementary_slackness, self.duality_gap)
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,8 +135,10 @@ class OptimalFirResult:
 
 
 def _nonneg_int(owner: str, name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise DimensionError(f"{owner}: {name} must be a non-negative integer; got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ArgumentTypeError(f"{owner}: {name} must be a non-negative integer; got {type(value).__name__} {value!r}")
+    if value < 0:
+        raise OutOfRangeError(f"{owner}: {name} must be a non-negative integer; got {value!r}")
     return int(value)
 
 
@@ -182,9 +146,11 @@ def _nonneg_float(owner: str, name: str, value: object) -> float:
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise DimensionError(f"{owner}: {name} must be a real number; got {type(value).__name__} {value!r}") from None
-    if not np.isfinite(x) or x < 0:
+        raise ArgumentTypeError(f"{owner}: {name} must be a real number; got {type(value).__name__} {value!r}") from None
+    if not np.isfinite(x):
         raise NonFiniteError(f"{owner}: {name} must be finite and >= 0; got {x}")
+    if x < 0:
+        raise OutOfRangeError(f"{owner}: {name} must be >= 0; got {x}")
     return x
 
 
@@ -193,30 +159,32 @@ def _check_options(owner: str, n_causal, n_noncausal, plants, uncertainty, hf_bo
     n_c = _nonneg_int(owner, "n_causal", n_causal)
     n_nc = _nonneg_int(owner, "n_noncausal", n_noncausal)
     if n_c + n_nc < 1:
-        raise DimensionError(f"{owner}: n_causal + n_noncausal must be >= 1 (at least one tap); got {n_c} + {n_nc}")
+        raise OutOfRangeError(f"{owner}: n_causal + n_noncausal must be >= 1 (at least one tap); got {n_c} + {n_nc}")
     n_grid = positive_int(owner, "n_grid", n_grid)
     if n_grid < 2:
-        raise DimensionError(f"{owner}: n_grid must be >= 2 (the grid holds 0 and pi/T); got {n_grid}")
+        raise OutOfRangeError(f"{owner}: n_grid must be >= 2 (the grid holds 0 and pi/T); got {n_grid}")
     if isinstance(plants, Plant) or not isinstance(plants, Sequence):
-        raise TypeError(f"{owner}: plants must be a sequence of Plant; got {type(plants).__name__}")
+        raise ArgumentTypeError(f"{owner}: plants must be a sequence of Plant; got {type(plants).__name__}")
     plants = tuple(plants)
     for k, p in enumerate(plants):
         if not isinstance(p, Plant):
-            raise TypeError(f"{owner}: plants[{k}] must be a Plant; got {type(p).__name__}")
-    if uncertainty is not None and not callable(uncertainty):
+            raise ArgumentTypeError(f"{owner}: plants[{k}] must be a Plant; got {type(p).__name__}")
+    if uncertainty is not None and not callable(uncertainty):  # a number, or refused here
         uncertainty = _nonneg_float(owner, "uncertainty", uncertainty)
     if hf_bound is not None:
-        if not isinstance(hf_bound, Sequence) or len(hf_bound) != 2:
+        if isinstance(hf_bound, str) or not isinstance(hf_bound, Sequence) or len(hf_bound) != 2:
             raise DimensionError(f"{owner}: hf_bound must be a pair (w_from [rad/s], bound); got {hf_bound!r}")
         hf_bound = (_nonneg_float(owner, "hf_bound[0] (w_from)", hf_bound[0]),
                     _nonneg_float(owner, "hf_bound[1] (bound)", hf_bound[1]))
     import cvxpy as cp
 
-    if not isinstance(solver, str) or solver.upper() not in cp.installed_solvers():
+    if not isinstance(solver, str):
+        raise ArgumentTypeError(f"{owner}: solver must be the name of a cvxpy solver (a str); got {type(solver).__name__}")
+    if solver.upper() not in cp.installed_solvers():
         raise SolverFailure(f"{owner}: solver must be the name of an installed cvxpy solver {cp.installed_solvers()};"
                             f" got {solver!r}")
     if solver_options is not None and not isinstance(solver_options, Mapping):
-        raise TypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
+        raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
     return n_c, n_nc, plants, uncertainty, hf_bound, n_grid, solver.upper(), dict(solver_options or {})
 
 
@@ -293,23 +261,12 @@ def _kkt(c: np.ndarray, y: np.ndarray, cones: list[_Cones], duals: list, slices:
         r = rel[slices[name]]
         return float(np.max(r)) if r.size else 0.0
 
+    parts = {name: part(name) for name in ("t", "taps", "slack")}
     return SOCPCertificate(
-        stationarity_t=part("t"), stationarity_taps=part("taps"), stationarity_slack=part("slack"),
-        primal_feasibility=primal / s_max, dual_feasibility=dual / z_max,
-        complementary_slackness=comp / scale, duality_gap=abs(obj - dual_obj) / scale,
+        stationarity=max(parts.values()), primal_feasibility=primal / s_max, dual_feasibility=dual / z_max,
+        complementarity=comp / scale, duality_gap=abs(obj - dual_obj) / scale, objective=obj,
+        dual_objective=dual_obj, stationarity_parts=parts,
     )
-
-
-def _check_status(owner: str, status: str | None, solver: str, certificate: SOCPCertificate | None = None) -> None:
-    """cvxpy's ``"optimal"`` passes, ``"optimal_inaccurate"`` warns, anything else raises."""
-    if status == "optimal":
-        return
-    if status == "optimal_inaccurate":
-        kkt = "" if certificate is None else f" (our KKT check: largest residual {certificate.max_residual:.2g})"
-        warnings.warn(f"{owner}: solver {solver} returned status 'optimal_inaccurate'{kkt}; see result.certificate",
-                      InaccurateSolutionWarning, stacklevel=3)
-        return
-    raise SolverFailure(f"{owner}: solver {solver} returned status {status!r} (wanted 'optimal')")
 
 
 def optimal_fir(
@@ -369,9 +326,9 @@ def optimal_fir(
     n_c, n_nc, plants, uncertainty, hf_bound, n_grid, solver, options = _check_options(
         owner, n_causal, n_noncausal, plants, uncertainty, hf_bound, n_grid, solver, solver_options)
     if not isinstance(exchange, (bool, np.bool_)):
-        raise TypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
+        raise ArgumentTypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
     if not isinstance(plant, Plant):
-        raise TypeError(f"{owner}: plant must be a Plant; got {type(plant).__name__}")
+        raise ArgumentTypeError(f"{owner}: plant must be a Plant; got {type(plant).__name__}")
     _check_plant(owner, "plant", plant)
     for k, p in enumerate(plants):
         _check_plant(owner, f"plants[{k}]", p, plant)
@@ -431,7 +388,7 @@ def optimal_fir(
             break
         work |= new
     certificate = _kkt(socp.cost, yv, socp.cones, duals, socp.slices)
-    _check_status(owner, status, solver, certificate)
+    check_status(owner, status, solver, "SOCP", certificate=certificate)
 
     taps = (yv[socp.slices["taps"]] * scale).reshape(ny, n_taps)
     filt = LearningFilter.from_fir(taps, lead=n_nc, dt=dt, name=f"optimal FIR ({n_nc} + {n_c} taps)")
@@ -525,8 +482,9 @@ class _GridSOCP:
         except cp.error.SolverError as exc:
             raise SolverFailure(f"{owner}: solver {solver} failed on the SOCP ({exc})") from exc
         seconds = time.perf_counter() - t0
-        if prob.status not in ("optimal", "optimal_inaccurate") or y_red.value is None:
-            _check_status(owner, prob.status, solver)
+        if prob.status not in (cp.settings.OPTIMAL, cp.settings.OPTIMAL_INACCURATE) or y_red.value is None:
+            check_status(owner, prob.status, solver, "SOCP")
+            raise SolverFailure(f"{owner}: solver {solver} returned status {prob.status!r} without a solution")
         y = embed @ np.asarray(y_red.value, dtype=float)
         if self.n_s:
             for p, Ap in enumerate(self.A):
@@ -550,13 +508,14 @@ class _GridSOCP:
 # --------------------------------------------------------------------------- the operator
 
 
+@register
 class OptimalFilter(LearningOperator):
     r"""Inverse-based learning with the FIR filter :math:`H(z) = \sum_{k=-n_{nc}}^{n_c-1} c_k z^{-k}`
     minimising :math:`\max_\omega |1 - H G|` (Suzuki et al., eq. (15)) on a grid, by :func:`optimal_fir`.
 
     The update is :math:`\Delta u(i) = \sum_k c_k\, \delta y(i - k) = \sum_k c_k\, e(i - r - k)` on the
     lifted error :math:`e(i) = \delta y(i + r)`, i.e. ``L0 = filter_.lifted(N, shift=r)`` (errors outside
-    the trial are zero).
+    the trial are zero): causal in the lifted pairing when ``n_noncausal <= r``.
 
     Parameters are those of :func:`optimal_fir`; the design plant is ``lifted.plant``.
 
@@ -572,12 +531,14 @@ class OptimalFilter(LearningOperator):
         ``result_.criterion``.
     """
 
+    _tags = {"learning_filter": True, "multi_input": False}
+
     def __init__(
         self,
         n_causal: int,
         n_noncausal: int,
         plants: Sequence[Plant] = (),
-        uncertainty: Uncertainty = None,
+        uncertainty: float | Callable[[np.ndarray], np.ndarray] | None = None,
         hf_bound: tuple[float, float] | None = None,
         n_grid: int = 1024,
         solver: str = "CLARABEL",
@@ -585,28 +546,28 @@ class OptimalFilter(LearningOperator):
         exchange: bool = True,
     ) -> None:
         owner = type(self).__name__
-        (self.n_causal, self.n_noncausal, self.plants, self.uncertainty, self.hf_bound, self.n_grid, self.solver,
-         self.solver_options) = _check_options(owner, n_causal, n_noncausal, plants, uncertainty, hf_bound, n_grid,
-                                               solver, solver_options)
+        self.n_causal, self.n_noncausal, self.plants, self.uncertainty = n_causal, n_noncausal, plants, uncertainty
+        self.hf_bound, self.n_grid, self.solver, self.solver_options = hf_bound, n_grid, solver, solver_options
+        self.exchange = exchange
+        _check_options(owner, n_causal, n_noncausal, plants, uncertainty, hf_bound, n_grid, solver, solver_options)
         if not isinstance(exchange, (bool, np.bool_)):
-            raise TypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
-        self.exchange = bool(exchange)
+            raise ArgumentTypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
 
-    def design(self, lifted: LiftedSystem) -> OptimalFilter:
-        """Solve the SOCP for ``lifted.plant``; returns ``self``."""
-        if not isinstance(lifted, LiftedSystem):
-            raise TypeError(f"{type(self).__name__}.design: needs a LiftedSystem (see workbench.lift); got"
-                            f" {type(lifted).__name__}")
+    def _more_tags(self) -> dict[str, Any]:
+        # causal in the lifted pairing e(i) = dy(i + r) iff the filter leads by at most r samples
+        r = self.lifted_.r if self.is_designed else 0
+        return {"causal": self.n_noncausal <= r}
+
+    def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
+        """Solve the SOCP for ``lifted.plant``."""
         res = optimal_fir(lifted.plant, self.n_causal, self.n_noncausal, plants=self.plants,
                           uncertainty=self.uncertainty, hf_bound=self.hf_bound, n_grid=self.n_grid,
-                          solver=self.solver, solver_options=self.solver_options, exchange=self.exchange)
+                          solver=self.solver, solver_options=self.solver_options, exchange=bool(self.exchange))
         self.result_ = res
         self.filter_ = res.filter
         self.taps_ = res.taps
         self.criterion_ = res.criterion
-        self.lifted_ = lifted
-        self._L0 = None
-        return self
+        self._L0: np.ndarray | None = None
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         """``(filter_.lifted(N, shift=r), None)``."""

@@ -18,14 +18,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import DimensionError, WorkbenchError
+from ..exceptions import ChoiceError, DimensionError, WorkbenchError
 from ..filters import LearningFilter
 from ..operators.base import LearningOperator
+from ..operators.gauss_newton import GaussNewtonILC, NonlinearTrial
+
+# GaussNewtonILC moved to workbench.operators.gauss_newton (a registered LearningOperator); re-exported here
 
 __all__ = [
-    "ArmLearningHistory", "ArmTask", "GaussNewtonILC", "JointLaw", "circle_task", "learn_on_arm",
+    "ArmLearningHistory", "ArmTask", "GaussNewtonILC", "JointLaw", "NonlinearTrial", "circle_task", "learn_on_arm",
 ]
-
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,7 @@ def circle_task(arm, center, radius: float, duration: float, T: float, elbow: st
         pdot = radius * dphi[:, None] * np.column_stack([-np.sin(phi), np.cos(phi)])
         w = np.array([np.linalg.solve(_jacobian(arm, qi), vi) for qi, vi in zip(q, pdot, strict=True)])
     else:
-        raise ValueError(f"circle_task: velocity must be 'difference' or 'exact'; got {velocity!r}")
+        raise ChoiceError(f"circle_task: velocity must be 'difference' or 'exact'; got {velocity!r}")
     return ArmTask(T=T, q_d=q, w_d=w, p_d=p)
 
 
@@ -125,8 +127,11 @@ def _increment(law: JointLaw, U: np.ndarray, e: np.ndarray) -> np.ndarray:
 def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], laws: Sequence[JointLaw] | GaussNewtonILC,
                  outputs: str, n_trials: int, divergence: float = 1e3,
                  keep_paths: Sequence[int] = ()) -> ArmLearningHistory:
-    """Run ``n_trials`` trials of the arm with one learning law per joint (or one coupled law, e.g.
-    :class:`GaussNewtonILC`, whose ``update(U, e_q, e_w, trial)`` returns the next command).
+    """Run ``n_trials`` trials of the arm with one learning law per joint (or one coupled law: a
+    :class:`~workbench.operators.gauss_newton.GaussNewtonILC`, designed here on the arm's
+    :class:`~workbench.operators.gauss_newton.NonlinearTrial` unless it is designed for this trial length and
+    given each trial's measured states by ``observe``; or any object whose ``update(U, e_q, e_w, trial)``
+    returns the next command).
 
     ``outputs`` is ``"position"`` (each law sees its joint's angle error, ``(N, 1)``) or
     ``"position_velocity"`` (angle and velocity errors, ``(N, 2)``). The learning stops at the
@@ -136,14 +141,22 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
     it is already kept (so ``paths[-1]`` is always the last finite trial's).
     """
     if outputs not in ("position", "position_velocity"):
-        raise ValueError(f"learn_on_arm: outputs must be 'position' or 'position_velocity'; got {outputs!r}")
-    coupled = hasattr(laws, "update") and not isinstance(laws, LearningOperator | LearningFilter)
+        raise ChoiceError(f"learn_on_arm: outputs must be 'position' or 'position_velocity'; got {outputs!r}")
+    # a coupled law: a LearningOperator on the nonlinear plant (GaussNewtonILC), or any object with the former
+    # four-argument update(U, e_q, e_w, trial)
+    nonlinear = isinstance(laws, LearningOperator) and laws.tags().plant == "nonlinear"
+    coupled = nonlinear or (hasattr(laws, "update") and not isinstance(laws, LearningOperator | LearningFilter))
     if not coupled and len(laws) != 2:
         raise DimensionError(f"learn_on_arm: needs one law per joint (2), or one coupled law; got {len(laws)}")
     T, N = task.T, task.N
     Kp, Kv = np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float)
     U = Kp * task.q_d[:N] + Kv * task.w_d[:N]
     x0 = np.concatenate([task.q_d[0], np.zeros(4)])
+    if nonlinear and (not laws.is_designed or laws.lifted_.N != N):
+        # designed on the arm's trial: the law's own arm when it was built with one, else this one
+        model = laws.arm_trial(N, x0) if getattr(laws, "arm", None) is not None else NonlinearTrial.arm(
+            arm, T, Kp, Kv, N, x0)
+        laws.design(model, np.column_stack([task.q_d[1:], task.w_d[1:]]))
     iae, sup, paths, Us = [], [], [], []
     diverged = None
     e_q = np.zeros((N, 2))
@@ -171,6 +184,9 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
         if k > 0 and np.any(iae[-1] > divergence * iae[0]):
             diverged = k
             break
+        if nonlinear:  # linearised along the measured trajectory (GaussNewtonILC.observe)
+            U = laws.observe(U, trial.x).update(U, np.column_stack([e_q, e_w]))
+            continue
         if coupled:
             U = laws.update(U, e_q, e_w, trial)
             continue
@@ -184,62 +200,3 @@ def learn_on_arm(arm, task: ArmTask, Kp: Sequence[float], Kv: Sequence[float], l
         integral_error=np.array(iae).reshape(-1, 2), sup_error=np.array(sup).reshape(-1, 2), paths=paths, U=Us, q_error_last=e_q,
         diverged_at=diverged, outputs=outputs,
     )
-
-
-class GaussNewtonILC:
-    r"""Nonlinear norm-optimal ILC on the arm: Gauss-Newton on the trial map :math:`U \mapsto y`.
-
-    After each trial the arm is linearised along that trial with casadi's Jacobians of one servo
-    step, :math:`A_t = \partial x_{t+1} / \partial x_t`, :math:`B_t = \partial x_{t+1} / \partial U_t`
-    (one mapped call over the trial), and the next command is the NOILC step on that linear
-    time-varying model,
-
-    .. math:: \Delta U = \arg\min \|e_k - G_k \Delta U\|_Q^2 + \|\Delta U\|_R^2,
-
-    solved on the sparse state-space formulation by the banded KKT system
-    (:func:`~workbench.convex.lifted_programme` with ``time_varying``), so no ``N x N`` matrix is
-    formed. ``Q`` weighs the errors of ``(q1, q2, w1, w2)``; ``R`` the change of the two commands.
-    """
-
-    def __init__(self, arm, T: float, Kp, Kv, Q=(1.0, 1.0, 1e-4, 1e-4), R=1e-8) -> None:
-        import casadi as ca
-
-        self.arm, self.T = arm, float(T)
-        self.Kp, self.Kv = np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float)
-        self.Q = np.asarray(Q, dtype=float)
-        self.R = R
-        step = arm.servo_step(self.T, self.Kp, self.Kv)
-        x, u = ca.MX.sym("x", 6), ca.MX.sym("U", 2)
-        xn = step(x, u)
-        self._jac = ca.Function("step_jacobians", [x, u], [ca.jacobian(xn, x), ca.jacobian(xn, u)])
-        self._maps: dict[int, object] = {}
-
-    def jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(A_t, B_t)`` along a trial: states ``X`` ``(N + 1, 6)``, commands ``U`` ``(N, 2)``."""
-        N = U.shape[0]
-        if N not in self._maps:
-            self._maps[N] = self._jac.map(N)
-        A, B = self._maps[N](X[:N].T, U.T)
-        A = np.asarray(A).reshape(6, N, 6).transpose(1, 0, 2)  # casadi stacks the N blocks side by side
-        B = np.asarray(B).reshape(6, N, 2).transpose(1, 0, 2)
-        return A, B
-
-    def update(self, U: np.ndarray, e_q: np.ndarray, e_w: np.ndarray, trial) -> np.ndarray:
-        """The next command ``U_{k+1}`` from the last trial (its states and errors)."""
-        from ..convex import BandedKKT, block_weights, lifted_programme
-        from ..lifted import lift, vec
-        from ..plants import Plant
-
-        N = U.shape[0]
-        A, B = self.jacobians(np.asarray(trial.x), U)
-        C = np.hstack([np.eye(4), np.zeros((4, 2))])
-        lifted = lift(Plant.from_ss(A[0], B[0], C, dt=self.T), N)
-        if lifted.r != 1:
-            raise WorkbenchError(f"GaussNewtonILC: the linearised servo has relative degree {lifted.r}, expected 1")
-        Qb = block_weights("GaussNewtonILC", "Q", self.Q, N, 4, definite=False)
-        Rb = block_weights("GaussNewtonILC", "R", self.R, N, 2, definite=True)
-        qp = lifted_programme(lifted, Qb, Rb, None, "sparse", lambda Y, E: [], time_varying=(A, B))
-        e = np.column_stack([e_q, e_w])
-        sol = BandedKKT(qp).solve(vec(U), vec(e))
-        self.certificate_ = sol.certificate
-        return U + qp.input_of(sol.z).reshape(N, 2)

@@ -125,7 +125,7 @@ def run_trials(
     ref = reference(lifted.t_output) if callable(reference) else reference
     ref = as_trial_signal(owner, "reference", ref, N, ny)
     if not operator.is_designed:
-        operator.design(lifted)
+        operator.design(lifted, ref)  # the reference too: e.g. NormOptimal's output bounds need it
     elif operator.lifted_ is not lifted:
         if operator.lifted_.N != N or operator.lifted_.plant is not lifted.plant:
             raise NotDesignedError(
