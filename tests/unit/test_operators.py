@@ -309,3 +309,190 @@ def test_arimoto_family_ignores_history():
     u, e, ep = rng.standard_normal((N, 1)), rng.standard_normal((N, 1)), rng.standard_normal((N, 1))
     assert op.n_past == 1
     np.testing.assert_array_equal(op.update(u, e, history=[ep]), op.update(u, e))
+
+
+# --------------------------------------------------------------------------- the contract: tags, params, new laws
+
+
+def test_norm_optimal_refuses_a_negative_weight_in_its_constructor():
+    from workbench.exceptions import OutOfRangeError
+
+    with pytest.raises(OutOfRangeError, match=r"NormOptimal: R must be >= 0"):
+        NormOptimal(R=-1.0)
+    with pytest.raises(OutOfRangeError, match="ModelInverse: rho"):
+        ModelInverse(rho=-1e-3)
+
+
+def test_tags_follow_the_hyperparameters():
+    from workbench.convex import Bounds
+
+    assert NormOptimal().tags().linear and not NormOptimal().tags().constrained
+    con = NormOptimal(bounds=Bounds(-1.0, 1.0)).tags()
+    assert con.constrained and not con.linear and not con.requires_reference
+    out = NormOptimal(output_bounds=(-1.0, 1.0)).tags()
+    assert out.requires_reference and out.uses_reference
+    assert not NormOptimal(S=1e-3).tags().linear  # affine in u_k: no (L0, L1)
+    assert KimBien(1.0).tags().two_trial and KimBien(1.0).n_past == 2 and not hasattr(KimBien, "n_past_")
+    assert "n_past" not in vars(KimBien)
+    assert ModelInverse().tags().causal and not ModelInverse(rho=1e-3).tags().causal
+    assert PType(1.0).tags().learning_filter and PType(1.0).tags().causal
+
+
+def test_constructor_type_hints_are_the_schema():
+    """registry.parameters resolves every annotation (the problem schema is generated from them)."""
+    import typing
+
+    from workbench.operators import registry
+
+    hints = {p.name: p.annotation for p in registry.parameters("KimBien")}
+    assert typing.get_args(hints["time"]) == ("discrete", "continuous")
+    assert float in typing.get_args(hints["gamma"])
+    by_name = {p.name: p for p in registry.parameters("PType")}
+    assert by_name["gain"].default == 1.0 and not by_name["gain"].required
+    assert registry.parameters("OptimalFilter")[0].required  # n_causal
+    for kind, _ in registry.all_operators():
+        params = registry.parameters(kind)
+        assert all(not isinstance(p.annotation, str) for p in params), kind  # resolved, not strings
+
+
+def test_run_trials_designs_with_the_reference_so_output_bounds_hold():
+    """Output bounds need the reference at design: run_trials passes it; the model is the plant, so the
+    predicted output bound holds on every trial after the first (up to the solver's tolerance)."""
+    from workbench import run_trials
+
+    lifted = lift(SISO, 60)
+    ref = np.full((60, 1), 1.0)
+    cap = 0.8
+    hist = run_trials(lifted, NormOptimal(Q=1.0, R=1e-6, output_bounds=(-np.inf, cap)), ref, 4)
+    assert np.max(hist.y[1:]) <= cap + 1e-6
+    assert np.max(hist.y[-1]) > cap - 1e-3  # the bound is active: without it the output would reach 1
+
+
+def test_filter_operator_from_polynomials_equals_the_filter_and_old_import_path():
+    from workbench.designs import FilterOperator as Old
+    from workbench.exceptions import ArgumentError
+    from workbench.filters import LearningFilter
+    from workbench.operators import FilterOperator, registry
+
+    assert Old is FilterOperator and registry.operator_class("Filter") is FilterOperator
+    num, den = [0.4, -0.1, 0.05], [1.0, -0.3]
+    lifted = lifted_for(SISO)
+    a = FilterOperator(num=num, den=den, name="f").design(lifted)
+    b = FilterOperator(LearningFilter.from_tf(num, den, T)).design(lifted)
+    L0a, _ = a.lifted_matrices()
+    np.testing.assert_array_equal(L0a, b.lifted_matrices()[0])
+    assert a.filter_.dt == T and a.filter_.name == "f"
+    # by hand: H = z^2 (0.4 - 0.1 z^-1 + 0.05 z^-2) / (z (1 - 0.3 z^-1)) leads 1 = r: causal
+    c = np.zeros(N)  # impulse response of (0.4 - 0.1 q + 0.05 q^2) / (1 - 0.3 q)
+    for k in range(N):
+        c[k] = (0.4, -0.1, 0.05)[k] if k < 3 else 0.0
+        if k:
+            c[k] += 0.3 * c[k - 1]
+    by_hand = sum(np.diag(np.full(N - k, c[k]), -k) for k in range(N))
+    np.testing.assert_allclose(L0a, by_hand, rtol=0, atol=1e-12)
+    assert a.tags().causal
+    with pytest.raises(ArgumentError, match="not both"):
+        FilterOperator(b.filter_, num=num, den=den)
+    with pytest.raises(ArgumentError, match="num and den"):
+        FilterOperator(num=num)
+
+
+def test_position_inverse_is_eq_21_on_the_position_channel():
+    """H = d_g / g1 (scipy's ss2tf of the position channel); on a position + velocity trial only the
+    position error is used; H G_position = 1 on the model."""
+    import scipy.signal as sig
+
+    from workbench.operators import PositionInverse
+
+    num, den = sig.ss2tf(SIMO.A, SIMO.B, SIMO.C, SIMO.D)
+    op = PositionInverse().design(lifted_for(SIMO))
+    H = op.filter_
+    z = np.exp(1j * np.linspace(0.01, np.pi, 50))
+    want = np.polyval(den, z) / np.polyval(num[0], z)
+    np.testing.assert_allclose(H.evaluate(z)[:, 0, 0], want, rtol=1e-9)
+    L0, _ = op.lifted_matrices()
+    assert np.all(L0[:, 1::2] == 0.0)  # the velocity columns
+    rng = np.random.default_rng(4)
+    u, e = rng.standard_normal((N, 1)), rng.standard_normal((N, 2))
+    np.testing.assert_allclose(op.update(u, e), u + H.apply(e[:, :1], shift=1), rtol=0, atol=1e-12)
+    # a two-output model designed on its position-only trial (what the suzuki_joint study does)
+    single = PositionInverse(model=SIMO).design(lift(SIMO.output(0), 4))
+    np.testing.assert_allclose(single.filter_.evaluate(z), H.evaluate(z), rtol=1e-12)
+
+
+def test_bezout_operators_equal_their_functions_and_place_the_zeros():
+    import scipy.signal as sig
+
+    from workbench.operators import BezoutOperator, OptimalBezoutOperator, PseudoInverseOperator
+    from workbench.operators.bezout import bezout_operator, optimal_bezout_operator, pseudo_inverse_operator
+
+    lifted = lifted_for(SIMO)
+    num, den = sig.ss2tf(SIMO.A, SIMO.B, SIMO.C, SIMO.D)  # independent of model_polynomials
+    z = np.exp(1j * np.linspace(0.0, np.pi, 64))
+    G = np.stack([np.polyval(num[j], z) / np.polyval(den, z) for j in range(2)], axis=1)
+    placed = BezoutOperator(a_zeros=[0.5, -0.2]).design(lifted)
+    ref = bezout_operator(SIMO, a_zeros=[0.5, -0.2])
+    np.testing.assert_allclose(placed.filter_.evaluate(z), ref.filter.evaluate(z), rtol=1e-12)
+    # H G = g_n a / d_g: the zeros of h1 g1 + h2 g2 (a polynomial, d_h = 1) include the placed ones
+    a_poly = np.polyadd(np.polymul(placed.design_.h1, num[0]), np.polymul(placed.design_.h2, num[1]))
+    roots = np.roots(np.trim_zeros(np.where(np.abs(a_poly) > 1e-12 * np.abs(a_poly).max(), a_poly, 0.0), "f"))
+    for z0 in (0.5, -0.2):
+        assert np.min(np.abs(roots - z0)) < 1e-6
+    pinv = PseudoInverseOperator().design(lifted)
+    np.testing.assert_allclose(pinv.filter_.evaluate(z), pseudo_inverse_operator(SIMO).filter.evaluate(z), rtol=1e-12)
+    HG = np.sum(pinv.filter_.evaluate(z)[:, 0, :] * G, axis=1)
+    np.testing.assert_allclose(HG, 1.0, atol=1e-9)  # eq. (28): H G_m = 1
+    best = OptimalBezoutOperator(n_grid=128).design(lifted)
+    fn = optimal_bezout_operator(SIMO, [SIMO], n_grid=128)
+    np.testing.assert_allclose(best.filter_.evaluate(z), fn.filter.evaluate(z), rtol=1e-9, atol=1e-12)
+    for op in (placed, pinv, best):
+        assert op.tags().learning_filter and not op.tags().multi_input
+
+
+def _fd_gauss_newton_step(tr, u, e, Q, R, h=1e-6):
+    """The Gauss-Newton step with the trial's Jacobian by central differences of the simulated outputs."""
+    n = u.size
+    J = np.zeros((tr.N * tr.ny, n))
+    for k in range(n):
+        du = np.zeros(n)
+        du[k] = h
+        J[:, k] = (vec(tr.response(u + du.reshape(u.shape))) - vec(tr.response(u - du.reshape(u.shape)))) / (2 * h)
+    return np.linalg.solve(J.T @ (Q * J) + R * np.eye(n), J.T @ (Q * vec(e)))
+
+
+def test_gauss_newton_step_equals_the_finite_difference_jacobian_step():
+    from tests.unit.test_conformance import nonlinear_trial
+    from workbench.operators import GaussNewtonILC
+
+    tr = nonlinear_trial()
+    op = GaussNewtonILC(Q=1.0, R=1e-4).design(tr)
+    rng = np.random.default_rng(11)
+    u = 0.3 * rng.standard_normal((tr.N, 1))
+    e = np.sin(np.arange(tr.N) / 3.0)[:, None] - tr.response(u)
+    got = vec(op.update(u, e) - u)
+    want = _fd_gauss_newton_step(tr, u, e, 1.0, 1e-4)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6 * np.max(np.abs(want)))
+    assert op.certificate_.max_residual < 1e-9
+    # an observed trajectory is used instead of the simulation: the model's own one gives the same step
+    np.testing.assert_allclose(op.observe(u, tr.simulate(u)).update(u, e), u + want.reshape(-1, 1), atol=1e-6)
+    # another trajectory (the plant's, when it differs from the model) changes the linearisation
+    shifted = op.observe(u, tr.simulate(u) + 0.05).update(u, e)
+    fresh = GaussNewtonILC(Q=1.0, R=1e-4).design(tr).update(u, e)
+    assert np.max(np.abs(shifted - fresh)) > 1e-3 * np.max(np.abs(fresh - u))
+
+
+def test_gauss_newton_learns_the_nonlinear_trial():
+    """Monotone-ish learning on the tiny nonlinear plant: the error falls by orders of magnitude."""
+    from tests.unit.test_conformance import nonlinear_trial
+    from workbench.operators import GaussNewtonILC
+
+    tr = nonlinear_trial()
+    op = GaussNewtonILC(Q=1.0, R=1e-8).design(tr)
+    yd = 0.5 * np.sin(np.arange(1, tr.N + 1) / 4.0)[:, None]
+    u = np.zeros((tr.N, 1))
+    errs = []
+    for _ in range(5):
+        e = yd - tr.response(u)
+        errs.append(np.max(np.abs(e)))
+        u = op.update(u, e)
+    assert errs[-1] < 1e-6 * errs[0]

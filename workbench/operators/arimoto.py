@@ -136,6 +136,7 @@ class PType(Arimoto):
 
     def __init__(self, gain: Gain = 1.0) -> None:
         self.gain = gain
+        _check_gain(type(self).__name__, "gain", gain)
         super().__init__(p=gain, d=0.0)
 
 
@@ -146,6 +147,7 @@ class DType(Arimoto):
 
     def __init__(self, gain: Gain = 1.0) -> None:
         self.gain = gain
+        _check_gain(type(self).__name__, "gain", gain)
         super().__init__(p=0.0, d=gain)
 
 

@@ -284,6 +284,13 @@ class StableInverseLaw(LearningOperator):
 
     _tags = {"multi_input": False, "multi_output": False}
 
+    def _more_tags(self) -> dict[str, Any]:
+        # without zeros outside the unit circle the stable inverse runs forward only: no pre-actuation, causal
+        if not self.is_designed:
+            return {"causal": False}
+        zeros = self._model.zeros().per_output[0]
+        return {"causal": bool(zeros.size == 0 or np.max(np.abs(zeros)) < 1.0)}
+
     def __init__(self, model: Plant | None = None, gain: float = 1.0) -> None:
         owner = type(self).__name__
         self.model, self.gain = model, gain
