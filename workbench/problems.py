@@ -943,7 +943,7 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
             f"{path}: unknown table [{t}]; the standard tables are {list(_STANDARD)}; declare a study-specific"
             f" table in [problem] extensions (declared: {ext})" for t in unknown))
     designs = data.get("design", [])
-    if isinstance(designs, list):  # a registered law that only code can build: say so, not 'unknown kind'
+    if isinstance(designs, list) and designs:  # a registered law that only code can build: say so, not 'unknown kind'
         from .operators import registry
 
         for d in designs:
@@ -951,8 +951,10 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
             if isinstance(kind, str) and kind in registry.OPERATORS and kind not in design_kinds():
                 raise ProblemError(f"{path}: [[design]] '{d.get('name')}' kind: {_kind_schemas()[kind].code_only}"
                                    f" of {kind} are code-only: a {kind} cannot be declared in a problem file")
+    # the registry (every law's module) is read only for a file with designs: a study file stays cheap
+    model = _spec_model() if "design" in data else ProblemSpec
     try:
-        spec = _spec_model().model_validate(dict(data))
+        spec = model.model_validate(dict(data))
     except ValidationError as exc:
         raise ProblemError("\n".join(_messages(path, data, exc.errors(include_url=False)))) from None
     # what one table cannot say alone
@@ -1033,7 +1035,7 @@ def __getattr__(name: str) -> Any:
 
 
 def _checker(model: type[BaseModel], name: str):
-    adapter = TypeAdapter(_field_type(model, name), config=None)
+    adapter = TypeAdapter(_field_type(model, name), config=ConfigDict(allow_inf_nan=False))
 
     def check(x: Any) -> bool:
         try:
