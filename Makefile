@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: report test lint wheel clean
+.PHONY: report test lint schema wheel clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,11 @@ test: $(STAMP_DEV)
 
 lint: $(STAMP_DEV)
 	$(VENV)/bin/ruff check workbench tests reports benchmarks
+
+## make schema: regenerate problems/schema.json and the design-kinds table of problems/README.md
+## from the operator registry (after adding a law or changing a constructor's type hints)
+schema: $(STAMP)
+	$(PY) -m workbench schema --write
 
 ## make wheel: the wheel (with the problem files) into dist/
 wheel: $(STAMP_DEV)

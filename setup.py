@@ -16,14 +16,16 @@ _TARGET = Path("workbench") / "_problems"
 
 
 def _problem_files() -> list[Path]:
-    """The problem files to ship: ``problems/*.toml`` and the schema ``problems/README.md``."""
+    """The problem files to ship: ``problems/*.toml``, their documentation ``problems/README.md`` and the
+    JSON Schema ``problems/schema.json`` that each file's ``#:schema ./schema.json`` line names."""
     src = _ROOT / "problems"
     files = sorted(src.glob("*.toml"))
-    readme = src / "README.md"
-    if not files or not readme.is_file():
-        raise FileNotFoundError(f"setup.py: expected problems/*.toml and problems/README.md in {src}; "
-                                f"found {[p.name for p in files]} and README.md {'present' if readme.is_file() else 'absent'}")
-    return [*files, readme]
+    extra = [src / "README.md", src / "schema.json"]
+    missing = [p.name for p in extra if not p.is_file()]
+    if not files or missing:
+        raise FileNotFoundError(f"setup.py: expected problems/*.toml, README.md and schema.json in {src}; "
+                                f"found {[p.name for p in files]}, missing {missing}")
+    return [*files, *extra]
 
 
 class build_py(_build_py):

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import WorkbenchError
+from .exceptions import ArgumentError, ArgumentTypeError, WorkbenchError
 from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, parse_problem
 
 __all__ = [
@@ -69,7 +69,7 @@ def cmd_list(args) -> int:
     for name in known_problems():
         try:
             p = load_problem(name)
-            rows.append([name, len(p.get("design", [])) or "study", p.get("problem.title", "")])
+            rows.append([name, len(p.designs) or "study", p.spec.problem.title or ""])
         except ProblemError as exc:
             rows.append([name, "INVALID", str(exc)])
     print("Problems (problems/*.toml):")
@@ -106,12 +106,12 @@ def _expected_failures(problem: Problem, rows: list[dict]) -> list[str]:
 def check_rows(problem: Problem) -> list[dict]:
     """The criteria of a problem's designs; study problems through their study's ``check`` (the registry
     :data:`workbench.studies.STUDIES`: the study whose ``problems`` name it, or the file's ``[problem] report``)."""
-    if problem.get("design", []):
+    if problem.designs:
         from .designs import check_case, design_cases
 
         return [check_case(c) for c in design_cases(problem)]
     studies = _reports_module()
-    study = studies.study_for_problem(problem.name) or studies.STUDIES.get(problem.get("problem.report", ""))
+    study = studies.study_for_problem(problem.name) or studies.STUDIES.get(problem.spec.problem.report or "")
     if study is None:
         raise ProblemError(f"{problem.path}: a study problem without [[design]] entries that no study covers"
                            f" (workbench.studies.STUDIES: {', '.join(studies.report_names())})")
@@ -214,11 +214,11 @@ def _parse_grid(specs: list[str]) -> dict[str, list[float]]:
     for spec in specs:
         field, sep, values = spec.partition("=")
         if not sep or not field or not values:
-            raise ValueError(f"--grid expects field=v1,v2,...; got {spec!r}")
+            raise ArgumentError(f"--grid expects field=v1,v2,...; got {spec!r}")
         try:
             grid[field] = [float(v) for v in values.split(",") if v.strip()]
         except ValueError as exc:
-            raise ValueError(f"--grid {field}: the values must be numbers; got {values!r}") from exc
+            raise ArgumentError(f"--grid {field}: the values must be numbers; got {values!r}") from exc
     return grid
 
 
@@ -336,8 +336,12 @@ def _heat_maps(out: Path, rows: list[dict], fields: list[str], grid: dict[str, l
 def cmd_schema(args) -> int:
     """Print the JSON Schema of problem files, generated from the operator registry (``problems/schema.json``
     is this output); ``--markdown``: the table of ``[[design]]`` kinds and parameters (``problems/README.md``)."""
-    from .problems import design_kinds_markdown, json_schema_text
+    from .problems import design_kinds_markdown, json_schema_text, write_schema_files
 
+    if args.write:
+        for path in write_schema_files():
+            print(f"wrote {path}")
+        return EXIT_OK
     print(design_kinds_markdown() if args.markdown else json_schema_text(), end="")
     return EXIT_OK
 
@@ -378,6 +382,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true")
     sc = sub.add_parser("schema", help="the JSON Schema of problem files (problems/schema.json), or --markdown")
     sc.add_argument("--markdown", action="store_true", help="the table of design kinds and their parameters instead")
+    sc.add_argument("--write", action="store_true",
+                    help="regenerate problems/schema.json and the design-kinds table of problems/README.md (after a new law)")
     return ap
 
 
@@ -389,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except ProblemError as exc:
+    except (ArgumentError, ArgumentTypeError) as exc:  # bad input: a problem file, an argument (ProblemError too)
         print(f"workbench {args.command}: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except WorkbenchError as exc:  # raised by the computation: numerical

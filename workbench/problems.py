@@ -63,6 +63,7 @@ from pydantic import (
 )
 from typing_extensions import TypeAliasType
 
+from ._resources import problems_dir
 from .exceptions import (
     ProblemError,  # noqa: F401 - re-exported
     WorkbenchError,
@@ -73,13 +74,13 @@ __all__ = [
     "DEFAULT_N_TRIALS", "PARAMETER_ALIASES", "PROBLEMS_DIR", "DesignSpec", "Expected", "ExpectedSpec",
     "PolynomialReference", "Problem", "ProblemError", "ProblemMeta", "ProblemSpec", "Sampling",
     "SinusoidReference", "StateSpacePlant", "StepReference", "TransferFunctionPlant", "Trial",
-    "build_design", "design_kinds", "design_kinds_markdown", "design_model", "json_schema",
+    "build_design", "design_kinds", "design_kinds_markdown", "design_model", "json_schema", "write_schema_files",
     "known_problems", "load_problem", "parse_problem", "validate_schema",
 ]
 
 #: The folder of the problems shipped with the workbench: the repository's ``problems/`` in the clone,
 #: the wheel's copy once installed (:func:`workbench._resources.problems_dir`).
-PROBLEMS_DIR = __import__("workbench._resources", fromlist=["problems_dir"]).problems_dir()
+PROBLEMS_DIR = problems_dir()
 
 #: Trials run when ``[trial] n_trials`` is not given.
 DEFAULT_N_TRIALS = 10
@@ -544,6 +545,42 @@ def design_kinds_markdown() -> str:
         for key, tp, default, req, desc in ks.rows:
             out.append(f"| | `{key}` | {_md(tp)} | {_md(default)} | {req} | {_md(desc)} |")
     return "\n".join(out) + "\n"
+
+
+_KINDS_BLOCK = re.compile(r"(<!-- design-kinds: generated .*? -->\n)(.*?)(<!-- design-kinds: end -->)", re.S)
+
+
+def write_schema_files(folder: str | Path | None = None) -> list[Path]:
+    """Regenerate ``schema.json`` and the design-kinds table of ``README.md`` in ``folder`` (default: the
+    problems folder) from the operator registry, each written atomically; returns the files written.
+
+    What a new law needs after its ``@register`` (``workbench schema --write``, ``make schema``): the tests
+    compare both files with the registry and fail while they are stale.
+    """
+    import os
+    import tempfile
+
+    if folder is None:
+        from ._resources import _clone_problems
+
+        clone = _clone_problems()
+        if clone is None:
+            raise ProblemError("write_schema_files: not running from the clone (the problem files are the installed"
+                               " wheel's copy, which is not the source); give the folder to write")
+        folder = clone
+    folder = Path(folder)
+    readme = folder / "README.md"
+    text = readme.read_text()
+    if not _KINDS_BLOCK.search(text):
+        raise ProblemError(f"{readme}: lost its <!-- design-kinds: generated ... --> ... <!-- design-kinds: end --> block")
+    contents = {folder / "schema.json": json_schema_text(),
+                readme: _KINDS_BLOCK.sub(lambda m: m.group(1) + design_kinds_markdown() + m.group(3), text, count=1)}
+    for path, body in contents.items():
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(body)
+        os.replace(tmp, path)
+    return list(contents)
 
 
 def _md(text: str) -> str:

@@ -186,7 +186,7 @@ def fast(unpacked, tmp_path_factory) -> Workbench:
 def test_wheel_carries_the_problem_files_and_py_typed(wheel):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
-        for p in [*PROBLEMS, ROOT / "problems" / "README.md"]:
+        for p in [*PROBLEMS, ROOT / "problems" / "README.md", ROOT / "problems" / "schema.json"]:
             assert z.read(f"workbench/_problems/{p.name}") == p.read_bytes(), p.name
         assert "workbench/py.typed" in names
         (meta,) = [n for n in names if n.endswith(".dist-info/METADATA")]

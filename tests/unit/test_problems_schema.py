@@ -296,3 +296,24 @@ def test_the_json_schema_accepts_every_shipped_problem_and_refuses_bad_ones():
                      ("n_trials = 5", "n_trails = 5")]:
         bad = tomllib.loads(GOOD.replace(old, new, 1))
         assert list(validator.iter_errors(bad)), (old, new)
+
+
+def test_write_schema_files_regenerates_stale_files(tmp_path):
+    """``workbench schema --write`` (``make schema``): a stale schema and README table are rewritten to
+    exactly what the registry generates; the prose around the table is kept."""
+    import shutil
+
+    from workbench.problems import json_schema_text, write_schema_files
+
+    for name in ("README.md", "schema.json"):
+        shutil.copy(PROBLEMS_DIR / name, tmp_path / name)
+    (tmp_path / "schema.json").write_text("{}\n")
+    readme = (tmp_path / "README.md").read_text()
+    stale = re.sub(r"(<!-- design-kinds: generated .*? -->\n).*?(<!-- design-kinds: end -->)", r"\1| stale |\n\2",
+                   readme, flags=re.S)
+    (tmp_path / "README.md").write_text(stale)
+    written = write_schema_files(tmp_path)
+    assert sorted(p.name for p in written) == ["README.md", "schema.json"]
+    assert (tmp_path / "schema.json").read_text() == json_schema_text()
+    assert (tmp_path / "README.md").read_text() == readme  # the shipped README is current
+    assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporaries

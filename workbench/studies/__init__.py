@@ -87,7 +87,7 @@ def generic_problems() -> list[str]:
     """The shipped problems with ``[[design]]`` entries: each gets the generic report (:mod:`.generic`)."""
     from ..problems import known_problems, load_problem
 
-    return [n for n in known_problems() if load_problem(n).get("design", [])]
+    return [n for n in known_problems() if load_problem(n).designs]
 
 
 def build_reports(names: list[str] | None = None, out_root: Path | str | None = None) -> list[Path]:

@@ -27,11 +27,11 @@ def run_designs(prob: Problem) -> list[dict[str, Any]]:
     """Check and run every design of ``prob`` at every period: one dict per (design, period) with the
     :func:`workbench.designs.check_case` fields (``design, kind, T, N, criterion, ...``), ``sup_error``,
     ``l2_error`` (per trial) and ``diverged_at`` (index from 0, or ``None``); ``numbers.json["runs"]``."""
-    from ..designs import check_case, design_cases, run_case, sampling_periods
+    from ..designs import check_case, design_cases, run_case
 
-    n_trials = int(prob.get("trial.n_trials", 10))
+    n_trials = prob.n_trials
     runs = []
-    for T in sampling_periods(prob):
+    for T in prob.periods:
         for case in design_cases(prob, T=T):
             c = check_case(case)
             with warnings.catch_warnings():  # a divergence is a result here: it is in the table
@@ -59,15 +59,14 @@ def figure_errors(runs: list[dict[str, Any]], periods: list[float]):
 def build_report(out_root: Path | str | None = None, problem: Problem | str | Path = "example_servo") -> Path:
     """Build the report of ``problem`` (a loaded problem, a name in ``problems/`` or a path) into
     ``out_root / <name>`` (default ``reports/out``); returns the folder."""
-    from ..designs import sampling_periods
     from ..reporting import OUT_DIR, Report, markdown_table
 
     prob = problem if isinstance(problem, Problem) else load_problem(problem)
-    rep = Report(prob.name, title=prob.get("problem.title", prob.name),
+    rep = Report(prob.name, title=prob.spec.problem.title or prob.name,
                  out_root=OUT_DIR if out_root is None else Path(out_root))
     plant = prob.plant()
-    n_trials = int(prob.get("trial.n_trials", 10))
-    Ts = sampling_periods(prob)
+    n_trials = prob.n_trials
+    Ts = prob.periods
     rep.section(
         "Problem",
         f"""
