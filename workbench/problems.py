@@ -74,7 +74,7 @@ __all__ = [
     "DEFAULT_N_TRIALS", "PARAMETER_ALIASES", "PROBLEMS_DIR", "DesignSpec", "Expected", "ExpectedSpec",
     "PolynomialReference", "Problem", "ProblemError", "ProblemMeta", "ProblemSpec", "Sampling",
     "SinusoidReference", "StateSpacePlant", "StepReference", "TransferFunctionPlant", "Trial",
-    "build_design", "design_kinds", "design_kinds_markdown", "design_model", "json_schema", "write_schema_files",
+    "as_problem", "build_design", "design_kinds", "design_kinds_markdown", "design_model", "json_schema", "write_schema_files",
     "known_problems", "load_problem", "parse_problem", "validate_schema",
 ]
 
@@ -1039,6 +1039,25 @@ def validate_schema(path: Path, data: Mapping[str, Any]) -> None:
 def known_problems() -> list[str]:
     """Names of the problem files shipped in ``problems/``."""
     return sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml"))
+
+
+def as_problem(problem: Problem | str | Path | None, default: str | None = None, owner: str = "as_problem") -> Problem:
+    """A loaded problem as it is, or loaded from a name in ``problems/`` or a path; ``None`` loads ``default``.
+
+    Raises
+    ------
+    ArgumentTypeError
+        Anything else (the message names ``owner``).
+    """
+    if problem is None and default is not None:
+        problem = default
+    if isinstance(problem, Problem):
+        return problem
+    if isinstance(problem, (str, Path)):
+        return load_problem(problem)
+    from .exceptions import ArgumentTypeError
+
+    raise ArgumentTypeError(f"{owner}: problem must be a Problem, a name or a path; got {type(problem).__name__}")
 
 
 def load_problem(name_or_path: str | Path) -> Problem:

@@ -42,7 +42,7 @@ from .._validation import as_trial_signal
 from ..exceptions import ArgumentError, ArgumentTypeError, CapabilityError, DimensionError, NotDesignedError
 from ..lifted import LiftedSystem, unvec, vec
 
-__all__ = ["LearningOperator", "OperatorTags"]
+__all__ = ["FilterLaw", "LearningOperator", "OperatorTags"]
 
 
 @dataclass(frozen=True)
@@ -238,6 +238,7 @@ class LearningOperator(ABC):
             raise ArgumentError(f"{owner}: this design needs the reference: design(lifted, reference)")
         for name in [k for k in self.__dict__ if k.endswith("_") and not k.startswith("_")]:
             del self.__dict__[name]  # forget an earlier design
+        self._cache: dict[str, Any] = {}  # memo of one design (e.g. a lifted matrix built on first use)
         self._design(lifted, ref)
         self.reference_ = ref
         self.lifted_ = lifted
@@ -314,3 +315,32 @@ class LearningOperator(ABC):
             f"{type(self).__name__}: the update is not linear in the error (tags().linear is False): no lifted"
             " matrices; its theory is the monotone decrease that run_trials shows"
         )
+
+
+class FilterLaw(LearningOperator):
+    r"""A law that is one linear time-invariant learning filter on the last error (Suzuki et al., eq. (9)):
+
+    .. math:: u_{k+1} = u_k + H(z)\, e_k,
+
+    with ``filter_`` (a :class:`~workbench.filters.LearningFilter`, one channel per output) set by the
+    subclass's ``_design``. In the lifted pairing ``e(i) = dy(i + r)`` the law is
+    :math:`L_0 = ` ``filter_.lifted(N, shift=r)`` (applied in O(N) by ``filter_.apply``), and it is causal
+    there iff the filter leads by at most ``r`` samples. Suzuki's criterion :math:`\sup|1 - H G|` applies.
+    """
+
+    _tags = {"learning_filter": True, "multi_input": False}
+
+    def _more_tags(self) -> dict[str, Any]:
+        if not self.is_designed:
+            return {"causal": False}
+        return {"causal": self.filter_.lead <= self.lifted_.r}
+
+    def lifted_matrices(self) -> tuple[np.ndarray, None]:
+        """``(filter_.lifted(N, shift=r), None)`` (built on first use, kept until the next design)."""
+        lifted = self._check_designed("lifted_matrices")
+        if "L0" not in self._cache:
+            self._cache["L0"] = self.filter_.lifted(lifted.N, shift=lifted.r)
+        return self._cache["L0"], None
+
+    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
+        return self.filter_.apply(e, shift=self.lifted_.r)  # = L0 vec(e), in O(N)

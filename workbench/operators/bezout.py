@@ -27,7 +27,6 @@ from __future__ import annotations
 from abc import abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -36,7 +35,7 @@ from ..exceptions import ArgumentTypeError, DimensionError, NonFiniteError, OutO
 from ..filters import LearningFilter
 from ..lifted import LiftedSystem
 from ..plants import Plant
-from .base import LearningOperator
+from .base import FilterLaw
 from .registry import register
 
 __all__ = [
@@ -285,18 +284,10 @@ def _check_name(owner: str, name: object) -> None:
         raise ArgumentTypeError(f"{owner}: name must be a str; got {type(name).__name__}")
 
 
-class _PositionVelocityOperator(LearningOperator):
+class _PositionVelocityOperator(FilterLaw):
     r"""A row :math:`H = (h_1, h_2)` on the position and velocity errors of a single-input two-output joint,
     :math:`u_{k+1} = u_k + h_1 e_{k,1} + h_2 e_{k,2}` (eq. (23)); ``filter_`` is the row and ``design_`` the
     :class:`PositionVelocityDesign`. The model is ``model`` or the trial's plant."""
-
-    _tags = {"learning_filter": True, "multi_input": False}
-
-    def _more_tags(self) -> dict[str, Any]:
-        # polynomial rows lead by their degree: causal in the lifted pairing iff the lead is at most r
-        if not self.is_designed:
-            return {"causal": False}
-        return {"causal": self.filter_.lead <= self.lifted_.r}
 
     def _model(self, lifted: LiftedSystem) -> Plant:
         owner = f"{type(self).__name__}.design"
@@ -315,17 +306,6 @@ class _PositionVelocityOperator(LearningOperator):
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         self.design_ = self._make(self._model(lifted), lifted)
         self.filter_ = self.design_.filter
-        self._L0: np.ndarray | None = None
-
-    def lifted_matrices(self) -> tuple[np.ndarray, None]:
-        """``(filter_.lifted(N, shift=r), None)``: ``(N, 2N)``, sample-major columns."""
-        lifted = self._check_designed("lifted_matrices")
-        if self._L0 is None:
-            self._L0 = self.filter_.lifted(lifted.N, shift=lifted.r)
-        return self._L0, None
-
-    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
-        return self.filter_.apply(e, shift=self.lifted_.r)
 
 
 @register

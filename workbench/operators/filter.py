@@ -20,7 +20,7 @@ import numpy as np
 from ..exceptions import ArgumentError, ArgumentTypeError, DimensionError, TimeDomainError
 from ..filters import LearningFilter
 from ..lifted import LiftedSystem
-from .base import LearningOperator
+from .base import FilterLaw
 from .registry import register
 
 __all__ = ["FilterOperator"]
@@ -30,7 +30,7 @@ Polynomials = Sequence[float] | Sequence[Sequence[float]] | np.ndarray
 
 
 @register(kind="Filter")
-class FilterOperator(LearningOperator):
+class FilterOperator(FilterLaw):
     r"""A learning filter as a law, :math:`u_{k+1} = u_k + H e_k` on a plant with one input.
 
     Parameters
@@ -50,7 +50,6 @@ class FilterOperator(LearningOperator):
         ``H``, or the filter built from ``num, den``.
     """
 
-    _tags = {"learning_filter": True, "multi_input": False}
 
     def __init__(self, H: LearningFilter | None = None, num: Polynomials | None = None,
                  den: Polynomials | None = None, name: str = "") -> None:
@@ -94,14 +93,3 @@ class FilterOperator(LearningOperator):
         if not np.isclose(H.dt, lifted.dt, rtol=1e-12, atol=0.0):
             raise TimeDomainError(f"{owner}: the filter's sampling period {H.dt} differs from the trial's {lifted.dt}")
         self.filter_ = H
-        self._L0: np.ndarray | None = None
-
-    def lifted_matrices(self) -> tuple[np.ndarray, None]:
-        """``(filter_.lifted(N, shift=r), None)``."""
-        lifted = self._check_designed("lifted_matrices")
-        if self._L0 is None:
-            self._L0 = self.filter_.lifted(lifted.N, shift=lifted.r)
-        return self._L0, None
-
-    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
-        return self.filter_.apply(e, shift=self.lifted_.r)  # = L0 vec(e), in O(N)

@@ -58,7 +58,7 @@ from ..filters import LearningFilter
 from ..lifted import LiftedSystem
 from ..plants import Plant
 from ..stability import CriterionResult, learning_criterion
-from .base import LearningOperator
+from .base import FilterLaw
 from .registry import register
 
 __all__ = ["OptimalFilter", "OptimalFirResult", "SOCPCertificate", "design_grid", "optimal_fir"]
@@ -509,7 +509,7 @@ class _GridSOCP:
 
 
 @register
-class OptimalFilter(LearningOperator):
+class OptimalFilter(FilterLaw):
     r"""Inverse-based learning with the FIR filter :math:`H(z) = \sum_{k=-n_{nc}}^{n_c-1} c_k z^{-k}`
     minimising :math:`\max_\omega |1 - H G|` (Suzuki et al., eq. (15)) on a grid, by :func:`optimal_fir`.
 
@@ -531,7 +531,6 @@ class OptimalFilter(LearningOperator):
         ``result_.criterion``.
     """
 
-    _tags = {"learning_filter": True, "multi_input": False}
 
     def __init__(
         self,
@@ -567,14 +566,3 @@ class OptimalFilter(LearningOperator):
         self.filter_ = res.filter
         self.taps_ = res.taps
         self.criterion_ = res.criterion
-        self._L0: np.ndarray | None = None
-
-    def lifted_matrices(self) -> tuple[np.ndarray, None]:
-        """``(filter_.lifted(N, shift=r), None)``."""
-        lifted = self._check_designed("lifted_matrices")
-        if self._L0 is None:
-            self._L0 = self.filter_.lifted(lifted.N, shift=lifted.r)
-        return self._L0, None
-
-    def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
-        return self.filter_.apply(e, shift=self.lifted_.r)  # = L0 vec(e), in O(N)

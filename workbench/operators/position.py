@@ -16,15 +16,13 @@ eq. (21) depend on the unprinted gains ``Kp, Kv``, backed out of Table 3.)
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ..exceptions import ArgumentTypeError, DimensionError, TimeDomainError
 from ..filters import LearningFilter
 from ..lifted import LiftedSystem
 from ..plants import Plant
-from .base import LearningOperator
+from .base import FilterLaw
 from .bezout import channel_polynomials
 from .registry import register
 
@@ -43,7 +41,7 @@ def position_inverse_filter(model: Plant, name: str = "position (inverse of G')"
 
 
 @register
-class PositionInverse(LearningOperator):
+class PositionInverse(FilterLaw):
     r"""Eq. (21): :math:`u_{k+1} = u_k + H\, e_{k,\mathrm{position}}` with :math:`H = d_g / g_1`, the inverse
     of the position channel of the design model (see the module docstring).
 
@@ -62,18 +60,11 @@ class PositionInverse(LearningOperator):
         :math:`H(z)` (one channel: the position error).
     """
 
-    _tags = {"learning_filter": True, "multi_input": False}
 
     def __init__(self, model: Plant | None = None) -> None:
         self.model = model
         if model is not None and not isinstance(model, Plant):
             raise ArgumentTypeError(f"{type(self).__name__}: model must be a Plant or None; got {type(model).__name__}")
-
-    def _more_tags(self) -> dict[str, Any]:
-        # H leads by the model's relative degree: causal in the lifted pairing iff that is at most r
-        if not self.is_designed:
-            return {"causal": False}
-        return {"causal": self.filter_.lead <= self.lifted_.r}
 
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         owner = f"{type(self).__name__}.design"
@@ -83,17 +74,16 @@ class PositionInverse(LearningOperator):
         if not np.isclose(model.require_discrete(owner), lifted.dt, rtol=1e-12, atol=0.0):
             raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
         self.filter_ = position_inverse_filter(model)
-        self._L0: np.ndarray | None = None
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         """``(L0, None)``: ``filter_.lifted(N, shift=r)`` on the position columns, zero on the others."""
         lifted = self._check_designed("lifted_matrices")
-        if self._L0 is None:
+        if "L0" not in self._cache:
             N, ny = lifted.N, lifted.ny
             L0 = np.zeros((N, N * ny))
             L0[:, 0::ny] = self.filter_.lifted(N, shift=lifted.r)  # sample-major columns: position is j = 0
-            self._L0 = L0
-        return self._L0, None
+            self._cache["L0"] = L0
+        return self._cache["L0"], None
 
     def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
         return self.filter_.apply(e[:, :1], shift=self.lifted_.r)

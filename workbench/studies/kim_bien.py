@@ -33,8 +33,8 @@ import numpy as np
 
 import workbench as wb
 
-from ..exceptions import ArgumentTypeError, OutOfRangeError
-from ..problems import Problem, load_problem
+from ..exceptions import OutOfRangeError
+from ..problems import Problem, as_problem, load_problem
 from ..signals import HeldNoise, WhiteNoise, polynomial
 
 __all__ = [
@@ -117,13 +117,7 @@ class Setup:
 
 
 def _problem(problem: Problem | str | Path | None) -> Problem:
-    if problem is None:
-        return load_problem(PROBLEM)
-    if isinstance(problem, Problem):
-        return problem
-    if isinstance(problem, (str, Path)):
-        return load_problem(problem)
-    raise ArgumentTypeError(f"kim_bien: problem must be a Problem, a name or a path; got {type(problem).__name__}")
+    return as_problem(problem, PROBLEM, owner="kim_bien")
 
 
 def setup(problem: Problem | str | Path | None = None) -> Setup:

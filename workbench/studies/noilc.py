@@ -25,8 +25,7 @@ import numpy as np
 
 import workbench as wb
 
-from ..exceptions import ArgumentTypeError
-from ..problems import Problem, load_problem
+from ..problems import Problem, as_problem, load_problem
 from .suzuki_joint import joint_models, position_operator
 
 __all__ = [
@@ -39,13 +38,7 @@ REPORT = "noilc"
 
 
 def _problem(problem: Problem | str | Path | None) -> Problem:
-    if problem is None:
-        return load_problem(PROBLEM)
-    if isinstance(problem, Problem):
-        return problem
-    if isinstance(problem, (str, Path)):
-        return load_problem(problem)
-    raise ArgumentTypeError(f"noilc: problem must be a Problem, a name or a path; got {type(problem).__name__}")
+    return as_problem(problem, PROBLEM, owner="noilc")
 
 
 def hinf(plant: wb.Plant) -> float:

@@ -23,8 +23,7 @@ import numpy as np
 
 import workbench as wb
 
-from ..exceptions import ArgumentTypeError
-from ..problems import Problem, load_problem
+from ..problems import Problem, as_problem, load_problem
 from ..servo import DCMotorJoint, design_model, servo, suzuki_gains
 from .suzuki_joint import position_operator
 
@@ -39,13 +38,7 @@ _OPERATORS = ("position", "position_velocity", "noilc", "gauss_newton")
 
 
 def _problem(problem: Problem | str | Path | None) -> Problem:
-    if problem is None:
-        return load_problem(PROBLEM)
-    if isinstance(problem, Problem):
-        return problem
-    if isinstance(problem, (str, Path)):
-        return load_problem(problem)
-    raise ArgumentTypeError(f"suzuki_arm: problem must be a Problem, a name or a path; got {type(problem).__name__}")
+    return as_problem(problem, PROBLEM, owner="suzuki_arm")
 
 
 def build_arm(prob: Problem):

@@ -20,10 +20,9 @@ from typing import Any
 import numpy as np
 
 from .. import servo as _servo
-from ..exceptions import ArgumentTypeError
 from ..filters import LearningFilter
 from ..plants import Plant
-from ..problems import Problem, load_problem
+from ..problems import Problem, as_problem
 from ..servo import DCMotorJoint, JointModels
 
 __all__ = [
@@ -37,13 +36,7 @@ REPORT = "suzuki_stability"
 
 
 def _problem(problem: Problem | str | Path | None) -> Problem:
-    if problem is None:
-        return load_problem(PROBLEM)
-    if isinstance(problem, Problem):
-        return problem
-    if isinstance(problem, (str, Path)):
-        return load_problem(problem)
-    raise ArgumentTypeError(f"suzuki_joint: problem must be a Problem, a name or a path; got {type(problem).__name__}")
+    return as_problem(problem, PROBLEM, owner="suzuki_joint")
 
 
 def motor_of(prob: Problem, table: str = "motor") -> DCMotorJoint:

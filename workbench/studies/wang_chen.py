@@ -21,8 +21,7 @@ import numpy as np
 
 import workbench as wb
 
-from ..exceptions import ArgumentTypeError
-from ..problems import Problem, load_problem
+from ..problems import Problem, as_problem, load_problem
 
 __all__ = [
     "EXAMPLES", "PROBLEM", "REPORT", "build_report", "check", "desired", "differences",
@@ -40,11 +39,7 @@ def loop_poles(n: int) -> np.ndarray:
 
 
 def _problem(problem: Problem | str | Path) -> Problem:
-    if isinstance(problem, Problem):
-        return problem
-    if isinstance(problem, (str, Path)):
-        return load_problem(problem)
-    raise ArgumentTypeError(f"wang_chen: problem must be a Problem, a name or a path; got {type(problem).__name__}")
+    return as_problem(problem, None, owner="wang_chen")
 
 
 def desired(prob: Problem):
