@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_int
-from .plants import Plant
+from .plants import Plant, PlantLike, as_plant
 
 __all__ = [
     "DENSE_LIMIT", "LiftedSystem", "block_toeplitz", "lift", "unvec", "vec",
@@ -82,6 +82,11 @@ class LiftedSystem:
     r: int
     x0: np.ndarray
     _cache: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def name(self) -> str:
+        """The name of the lifted plant (the trial protocol's ``name``, e.g. ``History.plant``)."""
+        return self.plant.name
 
     @property
     def ny(self) -> int:
@@ -184,12 +189,15 @@ class LiftedSystem:
         return p.simulate(u_ext, x0=self.x0, w=w_ext).y[self.r :]
 
 
-def lift(plant: Plant, N: int, x0=None) -> LiftedSystem:
+def lift(plant: PlantLike, N: int, x0=None) -> LiftedSystem:
     """Lift a sampled plant over a trial of ``N`` input samples (see :class:`LiftedSystem`).
 
-    Raises ``TimeDomainError`` for a continuous plant and ``DimensionError`` for a bad ``N``
-    or ``x0``.
+    ``plant`` is a :class:`~workbench.plants.Plant` (a :class:`~workbench.loops.ClosedLoop` too)
+    or a discrete python-control ``StateSpace`` / ``TransferFunction`` (:func:`~workbench.plants.as_plant`).
+    Raises ``TimeDomainError`` for a continuous plant, ``ArgumentTypeError`` for anything that is
+    not a plant and ``DimensionError`` for a bad ``N`` or ``x0``.
     """
+    plant = as_plant(plant, owner="lift")
     plant.require_discrete("lift")
     N = positive_int("lift", "N", N)
     x = np.zeros(plant.nx) if x0 is None else as_real_array("lift", "x0", x0).reshape(-1)

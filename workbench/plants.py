@@ -10,22 +10,32 @@ The canonical form is the state-space quadruple
 with one input and one or more outputs (a joint with position and velocity outputs, as in
 Suzuki et al., eqs. (1)-(3)); several inputs are accepted too, for square MIMO learning.
 Transfer functions are only an entry point (:meth:`Plant.from_tf`); everything inside works
-in state space, so that nothing is lost converting back and forth.
+in state space, so that nothing is lost converting back and forth. python-control's
+``StateSpace`` and ``TransferFunction`` (continuous or discrete, SISO or MIMO) are accepted
+wherever a ``Plant`` is: :func:`as_plant` is the one coercion at every entry point.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 import scipy.linalg as sla
 
 from ._validation import as_real_array, check_shape, positive_float, positive_int
-from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, ImproperError, TimeDomainError
+from .exceptions import (
+    ArgumentError,
+    ArgumentTypeError,
+    ChoiceError,
+    DimensionError,
+    ImproperError,
+    TimeDomainError,
+    UnstableSystemError,
+)
 
 __all__ = [
-    "MARKOV_FLUSH", "Plant", "PlantZeros", "SimulationResult",
+    "MARKOV_FLUSH", "Plant", "PlantLike", "PlantZeros", "SimulationResult", "as_plant", "is_plant_like",
 ]
 
 #: Markov parameters below this fraction of the largest one are set to zero: past a few
@@ -259,22 +269,46 @@ class Plant:
 
     # ------------------------------------------------------------------ sampling
     def discretize(self, T: float, method: str = "zoh") -> Plant:
-        r"""Sample with a zero-order hold at period ``T`` (Suzuki et al., eq. (2)).
+        r"""Sample at period ``T``: a zero-order hold (Suzuki et al., eq. (2)) or Tustin's rule.
+
+        ``method="zoh"`` (the input held over each period, exact for a plant behind a DAC):
 
         .. math:: A_d = e^{A T}, \qquad B_d = \int_0^T e^{A t}\,dt\; B,
 
         both read off one matrix exponential of ``[[A, B], [0, 0]] T`` (Van Loan).
+
+        ``method="tustin"`` (the bilinear map :math:`s = \frac{2}{T}\frac{z - 1}{z + 1}`, for a
+        controller that runs in the computer; Franklin, Powell and Workman, *Digital Control of
+        Dynamic Systems*, sec. 6.3.2), with :math:`M = I - A T / 2`:
+
+        .. math:: A_d = M^{-1}(I + A T/2),\quad B_d = M^{-1} B T,\quad C_d = C M^{-1},\quad
+            D_d = D + C B_d / 2.
         """
         self.require_continuous("discretize")
         T = positive_float(self._label(), "T", T)
-        if method != "zoh":
-            raise ChoiceError(f"{self._label()}: discretize method must be 'zoh'; got {method!r}")
         n, m = self.nx, self.nu
-        M = np.zeros((n + m, n + m))
-        M[:n, :n] = self.A
-        M[:n, n:] = self.B
-        E = sla.expm(M * T)
-        return Plant(E[:n, :n], E[:n, n:], self.C, self.D, T, self.name)
+        if method == "zoh":
+            M = np.zeros((n + m, n + m))
+            M[:n, :n] = self.A
+            M[:n, n:] = self.B
+            E = sla.expm(M * T)
+            return Plant(E[:n, :n], E[:n, n:], self.C, self.D, T, self.name)
+        if method == "tustin":
+            if n == 0:
+                return Plant(self.A, self.B, self.C, self.D, T, self.name)
+            M = np.eye(n) - 0.5 * T * self.A
+            if np.linalg.cond(M) > 1e12:
+                raise ArgumentError(
+                    f"{self._label()}: discretize(T={T:g}, method='tustin'): A has an eigenvalue at"
+                    f" 2/T = {2 / T:g}, which the bilinear map sends to infinity; choose another T"
+                )
+            Ad = np.linalg.solve(M, np.eye(n) + 0.5 * T * self.A)
+            Bd = np.linalg.solve(M, T * self.B)
+            Cd = np.linalg.solve(M.T, self.C.T).T
+            return Plant(Ad, Bd, Cd, self.D + 0.5 * self.C @ Bd, T, self.name)
+        raise ChoiceError(
+            f"{self._label()}: discretize method must be 'zoh' or 'tustin'; got {method!r}"
+        )
 
     # ------------------------------------------------------------------ poles and zeros
     def poles(self) -> np.ndarray:
@@ -290,6 +324,29 @@ class Plant:
         if self.is_discrete:
             return bool(np.max(np.abs(p)) < 1.0 - margin)
         return bool(np.max(p.real) < -margin)
+
+    def unstable_poles(self) -> np.ndarray:
+        """The poles on or outside the unit circle (discrete) or in the closed right half-plane."""
+        p = self.poles()
+        return p[np.abs(p) >= 1.0] if self.is_discrete else p[p.real >= 0.0]
+
+    def _instability_hint(self) -> str:
+        return "close a feedback loop first (workbench.ClosedLoop), or use lifted_criteria over a finite trial"
+
+    def require_stable(self, what: str) -> None:
+        """Raise ``UnstableSystemError`` naming the unstable poles unless the plant is stable.
+
+        ``what`` names the computation that needs stability (it starts the message).
+        """
+        if self.is_stable():
+            return
+        bad = self.unstable_poles()
+        where = "on or outside the unit circle" if self.is_discrete else "in the closed right half-plane"
+        listed = ", ".join(f"{complex(z):.6g}" for z in bad[:8]) + (" ..." if bad.size > 8 else "")
+        raise UnstableSystemError(
+            f"{what}: {self._label()} is unstable (pole of modulus {np.max(np.abs(bad)):.6g};"
+            f" {bad.size} pole(s) {where}: {listed}); {self._instability_hint()}"
+        )
 
     def zeros(self) -> PlantZeros:
         """Transmission zeros of each output and the invariant zeros of the system.
@@ -462,3 +519,60 @@ def _slicot_zeros(plant: Plant) -> np.ndarray:
 
     sys = ct.ss(plant.A, plant.B, plant.C, plant.D, 0 if plant.dt is None else plant.dt)
     return np.sort_complex(np.asarray(sys.zeros(), dtype=complex))
+
+
+#: What the entry points accept where a plant is needed: a :class:`Plant` or a python-control
+#: ``StateSpace`` / ``TransferFunction`` (continuous or discrete). Type checkers see the union; at
+#: run time it is ``Any``, so that resolving a signature's hints does not import python-control.
+if TYPE_CHECKING:
+    import control
+
+    PlantLike: TypeAlias = "Plant | control.StateSpace | control.TransferFunction"
+else:
+    PlantLike = Any
+
+
+def _is_control_lti(obj: object) -> bool:
+    """A python-control StateSpace or TransferFunction, found without importing python-control."""
+    if not type(obj).__module__.split(".")[0] == "control":
+        return False
+    import control as ct
+
+    return isinstance(obj, (ct.StateSpace, ct.TransferFunction))
+
+
+def is_plant_like(obj: object) -> bool:
+    """True for what :func:`as_plant` converts: a ``Plant`` or a python-control LTI system."""
+    return isinstance(obj, Plant) or _is_control_lti(obj)
+
+
+def as_plant(obj: PlantLike, name: str = "", owner: str = "as_plant", argument: str = "plant") -> Plant:
+    """The one coercion at every entry point that takes a plant.
+
+    Parameters
+    ----------
+    obj : Plant, control.StateSpace or control.TransferFunction
+        A ``Plant`` (a :class:`~workbench.loops.ClosedLoop` too) is returned as it is (renamed by
+        :meth:`Plant.with_name` only when ``name`` is given and differs); a python-control system,
+        continuous (``dt = 0``, or ``None``: python-control's unspecified time base is taken as
+        continuous) or discrete, SISO or MIMO, goes through :meth:`Plant.from_control`.
+    name : str
+        The name of the result (python-control's automatic names ``sys[3]`` are not kept).
+    owner, argument : str
+        The function and its argument, named in the error message.
+
+    Raises
+    ------
+    ArgumentTypeError
+        For anything else (the message names ``owner``, ``argument``, what is accepted and what came).
+    TimeDomainError
+        For a python-control system with ``dt=True`` (discrete without a period).
+    """
+    if isinstance(obj, Plant):
+        return obj if not name or name == obj.name else obj.with_name(name)
+    if _is_control_lti(obj):
+        return Plant.from_control(obj, name=name)
+    raise ArgumentTypeError(
+        f"{owner}: {argument} must be a workbench Plant (or ClosedLoop) or a python-control"
+        f" StateSpace or TransferFunction; got {type(obj).__module__}.{type(obj).__name__}"
+    )

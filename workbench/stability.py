@@ -34,7 +34,7 @@ import numpy as np
 from ._validation import positive_int, real_gain
 from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, TimeDomainError, UnstableSystemError
 from .filters import LearningFilter
-from .plants import Plant
+from .plants import Plant, as_plant
 
 __all__ = [
     "CriterionResult", "KimBienConditions", "LiftedCriteria", "criterion_response", "kim_bien_conditions",
@@ -114,13 +114,7 @@ def _check_pair(plant: Plant, rows: list[LearningFilter]) -> str:
             f"learning_criterion: a plant with {plant.nu} inputs and {plant.ny} outputs is"
             " neither single-input nor square"
         )
-    if not plant.is_stable():
-        p = plant.poles()
-        raise UnstableSystemError(
-            f"learning_criterion: the plant {plant.name!r} is unstable (pole of modulus"
-            f" {np.max(np.abs(p)):.6g}: {p[0]:.6g}); the frequency-domain criterion needs a"
-            " stable G (close a feedback loop first, or use lifted_criteria over a finite trial)"
-        )
+    plant.require_stable("learning_criterion (the frequency-domain criterion needs a stable G)")
     for k, h in enumerate(rows):
         if not h.is_stable():
             bad = [p for ps in h.poles() for p in ps if abs(p) >= 1]
@@ -134,6 +128,7 @@ def _check_pair(plant: Plant, rows: list[LearningFilter]) -> str:
 
 def criterion_response(plant: Plant, H, w) -> np.ndarray:
     r"""The criterion's frequency function at ``w`` (rad/s): :math:`|1 - HG|` or :math:`\bar\sigma(I - GH)`."""
+    plant = as_plant(plant, owner="criterion_response")
     rows = _as_rows(H)
     form = _check_pair(plant, rows)
     w = np.atleast_1d(np.asarray(w, dtype=float))
@@ -253,6 +248,7 @@ def learning_criterion(
         If the plant or ``H`` is unstable: then :math:`1 - HG` has no finite norm and the
         Parseval argument behind the criterion fails.
     """
+    plant = as_plant(plant, owner="learning_criterion")
     rows = _as_rows(H)
     form = _check_pair(plant, rows)
     if method == "exact":

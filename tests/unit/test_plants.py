@@ -16,7 +16,7 @@ from hypothesis import given
 
 from tests.strategies import stable_discrete_plants
 from workbench import DimensionError, ImproperError, NonFiniteError, Plant, PlantZeros, TimeDomainError
-from workbench.exceptions import ArgumentTypeError, ChoiceError, OutOfRangeError
+from workbench.exceptions import ArgumentError, ArgumentTypeError, ChoiceError, OutOfRangeError
 
 W = np.logspace(-2, 2, 41)  # rad/s, continuous plants
 T = 0.05
@@ -346,7 +346,27 @@ class TestDiscretize:
             p.discretize(-0.1)
         with pytest.raises(NonFiniteError, match=r"\bT\b"):
             p.discretize(np.nan)
-        with pytest.raises(ChoiceError, match="method"):
+        with pytest.raises(ChoiceError, match="method.*'zoh' or 'tustin'.*'foh'"):
+            p.discretize(0.1, method="foh")
+
+    @pytest.mark.parametrize("T", [0.01, 0.3])
+    def test_tustin_equals_scipy_and_the_bilinear_map(self, T):
+        # against scipy's bilinear transform of the same realisation, and against the closed form
+        # C_d(z) = C(s) at s = (2/T)(z - 1)/(z + 1) on the unit circle
+        p = Plant.from_tf(NUM3, DEN3)
+        d = p.discretize(T, method="tustin")
+        Ad, Bd, Cd, Dd, _ = sig.cont2discrete((p.A, p.B, p.C, p.D), T, method="bilinear")
+        for mine, ref in ((d.A, Ad), (d.B, Bd), (d.C, Cd), (d.D, Dd)):
+            np.testing.assert_allclose(mine, ref, rtol=1e-12, atol=1e-14)
+        z = np.exp(1j * W_D * T)
+        s = 2 / T * (z - 1) / (z + 1)
+        closed = np.polyval(NUM3, s) / np.polyval(DEN3, s)
+        np.testing.assert_allclose(d.frequency_response(W_D)[:, 0, 0], closed, rtol=1e-10)
+        assert d.dt == T
+
+    def test_tustin_pole_at_two_over_T_is_refused(self):
+        p = Plant.from_ss([[20.0]], [[1.0]], [[1.0]], name="fast")
+        with pytest.raises(ArgumentError, match=r"fast.*tustin.*2/T = 20"):
             p.discretize(0.1, method="tustin")
 
 
