@@ -7,6 +7,9 @@ Plants and trials
 -----------------
 Plant                 LTI plant in state space, continuous or sampled (``plants``)
 PlantZeros            per-output and invariant zeros
+as_plant              a Plant from a python-control StateSpace / TransferFunction (every entry point uses it)
+ClosedLoop            a plant under feedback, learning at its input or its reference (``loops``)
+PID                   a PID controller with filtered derivative, continuous or Tustin-sampled
 lift                  one trial as ``y = G u + d`` -> LiftedSystem (``lifted``)
 LiftedSystem          the lifted trial: ``G``, ``d``, ``apply``, ``apply_adjoint``, ``response``
 
@@ -66,7 +69,8 @@ _LAZY = {
     # submodules
     "convex": "", "exceptions": "", "operators": "", "signals": "", "stability": "",
     # plants and trials
-    "Plant": "plants", "PlantZeros": "plants",
+    "Plant": "plants", "PlantZeros": "plants", "as_plant": "plants",
+    "ClosedLoop": "loops", "PID": "loops",
     "LiftedSystem": "lifted", "lift": "lifted", "unvec": "lifted", "vec": "lifted",
     "LearningFilter": "filters",
     # learning operators and their programmes
@@ -108,6 +112,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     )
     from .filters import LearningFilter
     from .lifted import LiftedSystem, lift, unvec, vec
+    from .loops import PID, ClosedLoop
     from .operators import (
         Arimoto,
         BezoutOperator,
@@ -127,11 +132,12 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         all_operators,
         register,
     )
-    from .plants import Plant, PlantZeros
+    from .plants import Plant, PlantZeros, as_plant
     from .simulation import History, run_trials
     from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
 
 __all__ = [
+    "ClosedLoop", "PID", "as_plant",
     "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
     "PseudoInverseOperator", "all_operators", "register",
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
