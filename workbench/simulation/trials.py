@@ -16,7 +16,7 @@ from .._validation import as_real_array, as_trial_signal, positive_int
 from ..exceptions import ArgumentTypeError, LearningDivergenceWarning, NotDesignedError
 from ..lifted import LiftedSystem, lift
 from ..operators.base import LearningOperator
-from ..plants import Plant
+from ..plants import Plant, as_plant, is_plant_like
 from ..signals import integral_abs
 
 
@@ -112,6 +112,7 @@ def run_trials(
         :class:`~workbench.exceptions.LearningDivergenceWarning` naming the trial.
     """
     owner = "run_trials"
+    system = as_plant(system, owner=owner, argument="system") if is_plant_like(system) else system
     if isinstance(system, Plant):
         if callable(reference):
             raise ArgumentTypeError(f"{owner}: with a Plant, reference must be an array (its length is N)")
