@@ -276,18 +276,12 @@ def inputs(history: History, trials: Sequence[int] | None = None, end_fraction: 
 
 # ---------------------------------------------------------------------------- frequency domain
 def _as_plant(owner: str, name: str, p: Any) -> Plant:
-    from .plants import Plant
+    from .plants import as_plant, is_plant_like
 
-    if isinstance(p, Plant):
-        return p
-    mod = type(p).__module__ or ""
-    if mod.startswith("control"):
-        import control as ct
-
-        if isinstance(p, (ct.StateSpace, ct.TransferFunction)):
-            return Plant.from_control(p)
-    raise ArgumentTypeError(f"{owner}: {name} must be a sampled Plant (or a python-control LTI system);"
-                            f" got {type(p).__name__}")
+    if not is_plant_like(p):
+        raise ArgumentTypeError(f"{owner}: {name} must be a sampled Plant (or a python-control LTI system);"
+                                f" got {type(p).__name__}")
+    return as_plant(p, owner=owner, argument=name)
 
 
 def _plant_label(p: Any, i: int) -> str:
