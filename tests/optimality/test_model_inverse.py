@@ -14,7 +14,6 @@ from workbench import (
     ModelInverse,
     Plant,
     TimeDomainError,
-    WorkbenchError,
     lift,
     vec,
 )
@@ -105,8 +104,13 @@ def test_q_filter_is_applied_to_the_next_input():
     expected[1:] += 0.25 * v[:-1]
     expected[:-1] += 0.25 * v[1:]
     np.testing.assert_allclose(vec(op.update(u, e)), expected, atol=1e-10 * np.abs(expected).max())
-    with pytest.raises(WorkbenchError, match="Q-filter"):
-        op.lifted_matrices()
+    # the shared mechanism: (L0, L1) stay the increment's (G^-1), lifted_q is Q's tridiagonal matrix
+    L0, L1 = op.lifted_matrices()
+    assert L1 is None
+    np.testing.assert_allclose(L0, np.linalg.inv(G), rtol=0, atol=1e-9 * np.abs(L0).max())
+    Qm = 0.5 * np.eye(N) + 0.25 * np.eye(N, k=1) + 0.25 * np.eye(N, k=-1)
+    np.testing.assert_allclose(op.lifted_q(), Qm, rtol=0, atol=1e-15)
+    assert not op.tags().causal  # Q reads u(i + 1)
 
 
 def test_a_separate_model_is_used_and_checked():

@@ -24,7 +24,7 @@ import numpy as np
 
 from .._validation import as_real_array
 from ..exceptions import DimensionError
-from ..filters import LearningFilter
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
 from .base import LearningOperator
 from .registry import register
@@ -91,11 +91,13 @@ class Arimoto(LearningOperator):
 
     _tags = {"learning_filter": True, "causal": True}
 
-    def __init__(self, p: Gain = 0.0, d: Gain = 0.0) -> None:
+    def __init__(self, p: Gain = 0.0, d: Gain = 0.0, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         self.p = p
         self.d = d
+        self.q_filter = q_filter
         _check_gain(type(self).__name__, "p", p)
         _check_gain(type(self).__name__, "d", d)
+        check_q_filter(type(self).__name__, q_filter)
 
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         """The taps of ``e(i)`` and ``e(i - 1)`` and the learning filter for this trial."""
@@ -134,10 +136,10 @@ class PType(Arimoto):
     Problem files write the gain as ``p`` (``[[design]] kind = "PType"``).
     """
 
-    def __init__(self, gain: Gain = 1.0) -> None:
+    def __init__(self, gain: Gain = 1.0, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         self.gain = gain
         _check_gain(type(self).__name__, "gain", gain)
-        super().__init__(p=gain, d=0.0)
+        super().__init__(p=gain, d=0.0, q_filter=q_filter)
 
 
 @register
@@ -145,16 +147,16 @@ class DType(Arimoto):
     r"""D-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, (\delta y_k(i + r) - \delta y_k(i + r - 1)) / T`
     (``Arimoto(d=gain)``). Problem files write the gain as ``d``."""
 
-    def __init__(self, gain: Gain = 1.0) -> None:
+    def __init__(self, gain: Gain = 1.0, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         self.gain = gain
         _check_gain(type(self).__name__, "gain", gain)
-        super().__init__(p=0.0, d=gain)
+        super().__init__(p=0.0, d=gain, q_filter=q_filter)
 
 
 @register
 class PDType(Arimoto):
     """PD-type law: ``Arimoto(p, d)`` under its usual name."""
 
-    def __init__(self, p: Gain = 0.0, d: Gain = 0.0) -> None:
-        super().__init__(p=p, d=d)
+    def __init__(self, p: Gain = 0.0, d: Gain = 0.0, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
+        super().__init__(p=p, d=d, q_filter=q_filter)
 

@@ -15,10 +15,22 @@ and, for the linear laws, :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}` with the
   trial (and the reference, when given) once, forgets any earlier design, calls the hook
   :meth:`~LearningOperator._design`, and records ``lifted_`` and ``reference_``. What a design computes
   lives in attributes whose names end in ``_``.
-* :meth:`~LearningOperator.update` ``(u, e, history=None) -> u_next`` is a template too: it checks
-  that the law is designed and that the signals have the trial's shapes, then calls the hook
-  :meth:`~LearningOperator._update` (by default ``u + _increment(e, e_prev)``). Subclasses implement
-  hooks, never ``update`` itself.
+* :meth:`~LearningOperator.update` ``(u, e, history=None, experiment=None) -> u_next`` is a template
+  too: it checks that the law is designed and that the signals have the trial's shapes, then calls the
+  hook :meth:`~LearningOperator._update` (by default ``u + _increment(e, e_prev)``), and applies the
+  law's robustness filter ``Q`` last. Subclasses implement hooks, never ``update`` itself.
+* **The robustness filter.** Every law takes ``q_filter`` (keyword, last; a
+  :class:`~workbench.filters.LearningFilter`, a python-control transfer function or a
+  :class:`~workbench.filters.QFilterSpec`), and the template makes every update
+
+  .. math:: u_{k+1} = Q\,\big(u_k + \Delta u_k\big)
+
+  (Norrlöf and Gunnarsson, 2002; Bristow, Tharayil and Alleyne, 2006, eq. (8)), with ``Q`` built for the
+  trial's period at design (``q_filter_``) and its lifted matrix :meth:`~LearningOperator.lifted_q`.
+  The lifted matrices ``(L0, L1)`` stay those of the increment :math:`\Delta u_k`.
+* **Extra plant runs.** A law tagged ``experiments > 0`` measures on the plant: ``update`` then needs
+  ``experiment(u) -> y`` (one run of the plant from the trial's initial state; output ``(N, ny)`` on the
+  paired grid), which the template checks and counts.
 * **Capabilities are declared**, not probed: :meth:`~LearningOperator.tags` returns
   :class:`OperatorTags` (causal, a learning filter, linear, constrained, uses the reference, several
   inputs or outputs, two-trial, linear or nonlinear plant).
@@ -32,7 +44,7 @@ from __future__ import annotations
 import copy
 import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields, replace
 from typing import Any, ClassVar
 
@@ -40,6 +52,8 @@ import numpy as np
 
 from .._validation import as_trial_signal
 from ..exceptions import ArgumentError, ArgumentTypeError, CapabilityError, DimensionError, NotDesignedError
+from ..filters import apply_q, lifted_q, q_filter_is_causal
+from ..filters import q_filter as build_q_filter
 from ..lifted import LiftedSystem, unvec, vec
 
 __all__ = ["FilterLaw", "LearningOperator", "OperatorTags"]
@@ -72,6 +86,9 @@ class OperatorTags:
         The update uses :math:`e_{k-1}` too (``history[0]``).
     plant : {"linear", "nonlinear"}
         What ``design`` takes: a :class:`~workbench.lifted.LiftedSystem`, or a nonlinear trial model.
+    experiments : int
+        Extra runs of the plant per update (``update(..., experiment=...)``); a trial then costs
+        ``1 + experiments`` plant runs.
     """
 
     linear: bool = True
@@ -84,6 +101,7 @@ class OperatorTags:
     multi_output: bool = True
     two_trial: bool = False
     plant: str = "linear"
+    experiments: int = 0
 
 
 _TAG_NAMES = frozenset(f.name for f in fields(OperatorTags))
@@ -103,7 +121,12 @@ class LearningOperator(ABC):
         The trial the law was designed on (the model's trial).
     reference_ : ndarray or None
         The reference ``(N, ny)`` on the output grid, if one was given.
+    q_filter_ : LearningFilter or None
+        The robustness filter ``Q`` for the trial's period (``workbench.filters.q_filter``), or None.
     """
+
+    #: Appended to the design's refusal of a plant with too many inputs or outputs (why the law takes one).
+    _width_note: ClassVar[str] = ""
 
     #: The registry's name of the class (set by :func:`workbench.operators.registry.register`).
     kind: ClassVar[str] = ""
@@ -179,6 +202,8 @@ class LearningOperator(ABC):
         bad = set(merged) - _TAG_NAMES
         if bad:
             raise ArgumentError(f"{type(self).__name__}: unknown tag(s) {sorted(bad)}; tags are {sorted(_TAG_NAMES)}")
+        if not q_filter_is_causal(self.__dict__.get("q_filter")):  # Q(u + du): a non-causal Q reads later samples
+            merged["causal"] = False
         return replace(OperatorTags(), **merged)
 
     def _more_tags(self) -> dict[str, Any]:
@@ -228,9 +253,9 @@ class LearningOperator(ABC):
                     f"{owner}: needs a LiftedSystem (see workbench.lift); got {type(lifted).__name__}"
                 )
             if lifted.nu > 1 and not tags.multi_input:
-                raise DimensionError(f"{owner}: the law takes one input; the plant has {lifted.nu}")
+                raise DimensionError(f"{owner}: the law takes one input; the plant has {lifted.nu}{self._width_note}")
             if lifted.ny > 1 and not tags.multi_output:
-                raise DimensionError(f"{owner}: the law takes one output; the plant has {lifted.ny}")
+                raise DimensionError(f"{owner}: the law takes one output; the plant has {lifted.ny}{self._width_note}")
         ref = None
         if reference is not None:
             ref = self._check_reference(owner, lifted, reference)
@@ -239,6 +264,8 @@ class LearningOperator(ABC):
         for name in [k for k in self.__dict__ if k.endswith("_") and not k.startswith("_")]:
             del self.__dict__[name]  # forget an earlier design
         self._cache: dict[str, Any] = {}  # memo of one design (e.g. a lifted matrix built on first use)
+        q = self.__dict__.get("q_filter")
+        self.q_filter_ = None if q is None else build_q_filter(q, lifted.dt)
         self._design(lifted, ref)
         self.reference_ = ref
         self.lifted_ = lifted
@@ -257,8 +284,10 @@ class LearningOperator(ABC):
         """
 
     # ------------------------------------------------------------------ the update
-    def update(self, u: Any, e: Any, history: Sequence[Any] | None = None) -> np.ndarray:
-        """The next trial's input ``u_{k+1}``, an ``(N, nu)`` array.
+    def update(self, u: Any, e: Any, history: Sequence[Any] | None = None,
+               experiment: Callable[[np.ndarray], Any] | None = None) -> np.ndarray:
+        r"""The next trial's input :math:`u_{k+1} = Q(u_k + \Delta u_k)`, an ``(N, nu)`` array (``Q = 1``
+        without ``q_filter``).
 
         Parameters
         ----------
@@ -268,13 +297,19 @@ class LearningOperator(ABC):
         history : sequence of arrays, optional
             Earlier errors, most recent first (``[e_{k-1}, e_{k-2}, ...]``). A two-trial law takes
             ``e_{k-1}`` as zero when it is missing (the first trial); other laws ignore it.
+        experiment : callable, optional
+            ``experiment(u) -> y``: one run of the plant from the trial's initial state with the input
+            ``u`` ``(N, nu)``, returning its output ``(N, ny)`` on the paired grid (``y(i + r)``). Needed
+            by a law tagged ``experiments > 0`` (it runs the plant that many times); others ignore it.
 
         Raises
         ------
         NotDesignedError
             Before :meth:`design`.
         DimensionError, NonFiniteError
-            A signal of the wrong shape, or with NaN or infinity.
+            A signal of the wrong shape, or with NaN or infinity (the experiment's output too).
+        ArgumentError
+            A law that measures on the plant without ``experiment``.
         """
         lifted = self._check_designed("update")
         name = type(self).__name__ + ".update"
@@ -288,7 +323,32 @@ class LearningOperator(ABC):
                 )
             past = [as_trial_signal(name, f"history[{j}]", h, lifted.N, lifted.ny)
                     for j, h in enumerate(history[: self.n_past - 1])]
-        return self._update(u, e, past)
+        runs = self.tags().experiments
+        if runs:
+            if experiment is None:
+                raise ArgumentError(
+                    f"{name}: the law measures on the plant ({runs} extra run(s) per update): pass experiment=, a"
+                    " function u -> y that runs the plant once from the trial's initial state and returns its"
+                    f" ({lifted.N}, {lifted.ny}) output on the paired grid (run_trials does)")
+            if not callable(experiment):
+                raise ArgumentTypeError(f"{name}: experiment must be a function u -> y; got {type(experiment).__name__}")
+            nxt = self._update(u, e, past, experiment=_CountedExperiment(name, experiment, lifted, runs))
+        else:
+            nxt = self._update(u, e, past)
+        Q = self.__dict__.get("q_filter_")
+        return nxt if Q is None else apply_q(Q, nxt)
+
+    def lifted_q(self) -> np.ndarray | None:
+        r"""The ``(N nu, N nu)`` matrix of the robustness filter on the trial, :math:`Q_N \otimes I_{n_u}`
+        (:math:`F^T F` for a zero-phase ``Q``), or None without ``q_filter``: the update is
+        :math:`u_{k+1} = Q (u_k + L_0 e_k + L_1 e_{k-1})`."""
+        lifted = self._check_designed("lifted_q")
+        Q = self.__dict__.get("q_filter_")
+        if Q is None:
+            return None
+        if "Q" not in self._cache:
+            self._cache["Q"] = lifted_q(Q, lifted.N, lifted.nu)
+        return self._cache["Q"]
 
     def _update(self, u: np.ndarray, e: np.ndarray, history: list[np.ndarray]) -> np.ndarray:
         """The update hook (signals already checked): by default ``u + _increment(e, e_prev)``."""
@@ -333,7 +393,7 @@ class FilterLaw(LearningOperator):
     def _more_tags(self) -> dict[str, Any]:
         if not self.is_designed:
             return {"causal": False}
-        return {"causal": self.filter_.lead <= self.lifted_.r}
+        return {"causal": self.filter_.lead <= self.lifted_.r and not self.filter_.zero_phase}
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         """``(filter_.lifted(N, shift=r), None)`` (built on first use, kept until the next design)."""
@@ -344,3 +404,18 @@ class FilterLaw(LearningOperator):
 
     def _increment(self, e: np.ndarray, e_prev: np.ndarray | None) -> np.ndarray:
         return self.filter_.apply(e, shift=self.lifted_.r)  # = L0 vec(e), in O(N)
+
+
+class _CountedExperiment:
+    """The ``experiment`` a law receives: checks each run's output and refuses more runs than the law declares."""
+
+    def __init__(self, owner: str, run: Callable[[np.ndarray], Any], lifted: Any, allowed: int) -> None:
+        self.owner, self.run, self.lifted, self.allowed, self.count = owner, run, lifted, allowed, 0
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        if self.count >= self.allowed:
+            raise CapabilityError(f"{self.owner}: the law declares {self.allowed} plant run(s) per update"
+                                  " (tags().experiments) and asked for one more")
+        self.count += 1
+        y = self.run(np.array(u, dtype=float))
+        return as_trial_signal(self.owner, "experiment(u) (the plant's output)", y, self.lifted.N, self.lifted.ny)

@@ -32,7 +32,7 @@ import numpy as np
 
 from .._validation import positive_int
 from ..exceptions import ArgumentTypeError, DimensionError, NonFiniteError, OutOfRangeError, TimeDomainError
-from ..filters import LearningFilter
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
 from ..plants import Plant
 from .base import FilterLaw
@@ -325,9 +325,10 @@ class BezoutOperator(_PositionVelocityOperator):
     """
 
     def __init__(self, model: Plant | None = None, a_zeros: Sequence[float] | np.ndarray | None = None,
-                 name: str = "position+velocity (Bezout)") -> None:
+                 name: str = "position+velocity (Bezout)", q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
-        self.model, self.a_zeros, self.name = model, a_zeros, name
+        self.model, self.a_zeros, self.name, self.q_filter = model, a_zeros, name, q_filter
+        check_q_filter(owner, q_filter)
         _check_model(owner, model)
         _check_name(owner, name)
         if a_zeros is not None:
@@ -362,9 +363,12 @@ class OptimalBezoutOperator(_PositionVelocityOperator):
     """
 
     def __init__(self, model: Plant | None = None, evaluate_on: Sequence[Plant] | None = None, n_grid: int = 2048,
-                 q_degree: int = 0, name: str = "position+velocity (Bezout, optimised)") -> None:
+                 q_degree: int = 0, name: str = "position+velocity (Bezout, optimised)",
+                 q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
         self.model, self.evaluate_on, self.n_grid, self.q_degree, self.name = model, evaluate_on, n_grid, q_degree, name
+        self.q_filter = q_filter
+        check_q_filter(owner, q_filter)
         _check_model(owner, model)
         _check_name(owner, name)
         if evaluate_on is not None:
@@ -402,9 +406,11 @@ class PseudoInverseOperator(_PositionVelocityOperator):
         The filter's name.
     """
 
-    def __init__(self, model: Plant | None = None, name: str = "position+velocity (pseudo-inverse)") -> None:
+    def __init__(self, model: Plant | None = None, name: str = "position+velocity (pseudo-inverse)",
+                 q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
-        self.model, self.name = model, name
+        self.model, self.name, self.q_filter = model, name, q_filter
+        check_q_filter(owner, q_filter)
         _check_model(owner, model)
         _check_name(owner, name)
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ArgumentError, ArgumentTypeError, DimensionError, TimeDomainError
-from ..filters import LearningFilter
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
 from .base import FilterLaw
 from .registry import register
@@ -52,9 +52,10 @@ class FilterOperator(FilterLaw):
 
 
     def __init__(self, H: LearningFilter | None = None, num: Polynomials | None = None,
-                 den: Polynomials | None = None, name: str = "") -> None:
+                 den: Polynomials | None = None, name: str = "", q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
-        self.H, self.num, self.den, self.name = H, num, den, name
+        self.H, self.num, self.den, self.name, self.q_filter = H, num, den, name, q_filter
+        check_q_filter(owner, q_filter)
         if not isinstance(name, str):
             raise ArgumentTypeError(f"{owner}: name must be a str; got {type(name).__name__}")
         if H is not None:
@@ -62,6 +63,9 @@ class FilterOperator(FilterLaw):
                 raise ArgumentTypeError(f"{owner}: H must be a LearningFilter; got {type(H).__name__}")
             if num is not None or den is not None:
                 raise ArgumentError(f"{owner}: give either H or (num, den), not both")
+            if H.zero_phase:
+                raise ArgumentError(f"{owner}: H {H!r} is zero-phase (a forward-backward pass on one grid); a learning"
+                                    " filter maps the error onto the input grid with the shift r: use it as q_filter")
         elif num is None or den is None:
             raise ArgumentError(f"{owner}: needs a LearningFilter H or both polynomials num and den; got"
                                 f" num={num!r}, den={den!r}")

@@ -32,6 +32,7 @@ import numpy as np
 from .._validation import as_real_array, as_trial_signal, check_shape, positive_float, positive_int
 from ..convex import KKTCertificate
 from ..exceptions import ArgumentError, ArgumentTypeError, DimensionError, OutOfRangeError, WorkbenchError
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from .base import LearningOperator
 from .registry import register
 
@@ -158,6 +159,8 @@ class GaussNewtonILC(LearningOperator):
         Weight of the errors (per output; for the arm ``(q1, q2, w1, w2)``).
     R : float or sequence of float
         Weight of the change of the inputs (positive definite).
+    q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
+        The robustness filter: :math:`u_{k+1} = Q(u_k + \Delta u_k)`.
 
     Attributes set by ``update``
     ----------------------------
@@ -169,9 +172,11 @@ class GaussNewtonILC(LearningOperator):
 
     def __init__(self, arm: ServoArm | None = None, T: float | None = None, Kp: Sequence[float] | None = None,
                  Kv: Sequence[float] | None = None, Q: float | Sequence[float] | np.ndarray = (1.0, 1.0, 1e-4, 1e-4),
-                 R: float | Sequence[float] | np.ndarray = 1e-8) -> None:
+                 R: float | Sequence[float] | np.ndarray = 1e-8, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
         self.arm, self.T, self.Kp, self.Kv, self.Q, self.R = arm, T, Kp, Kv, Q, R
+        self.q_filter = q_filter
+        check_q_filter(owner, q_filter)
         given = [v is not None for v in (arm, T, Kp, Kv)]
         if any(given) and not all(given):
             raise ArgumentError(f"{owner}: arm, T, Kp and Kv go together (all four or none); got"

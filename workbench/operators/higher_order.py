@@ -40,6 +40,7 @@ from typing import Literal
 import numpy as np
 
 from ..exceptions import ArgumentTypeError, ChoiceError, DimensionError
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
 from .arimoto import Gain, _check_gain, _gain, apply_rows, fir_rows, shift_matrix
 from .base import LearningOperator
@@ -76,9 +77,12 @@ class KimBien(LearningOperator):
     _tags = {"two_trial": True, "causal": True}
 
     def __init__(self, gamma: Gain, lam: Gain = 0.0, phi: Gain = 0.0, theta: Gain = 0.0,
-                 time: Literal["discrete", "continuous"] = "discrete") -> None:
+                 time: Literal["discrete", "continuous"] = "discrete",
+                 q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
         self.gamma, self.lam, self.phi, self.theta, self.time = gamma, lam, phi, theta, time
+        self.q_filter = q_filter
+        check_q_filter(owner, q_filter)
         for name, v in (("gamma", gamma), ("lam", lam), ("phi", phi), ("theta", theta)):
             _check_gain(owner, name, v)
         if not isinstance(time, str):

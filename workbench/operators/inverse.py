@@ -38,7 +38,6 @@ from ..convex import KKTCertificate
 from ..exceptions import (
     ArgumentError,
     ArgumentTypeError,
-    CapabilityError,
     DimensionError,
     InaccurateSolutionWarning,
     OutOfRangeError,
@@ -46,7 +45,7 @@ from ..exceptions import (
     TimeDomainError,
     WorkbenchError,
 )
-from ..filters import LearningFilter
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, lift, unvec, vec
 from ..plants import Plant
 from .base import LearningOperator
@@ -122,9 +121,9 @@ class ModelInverse(LearningOperator):
     """
 
     def __init__(self, model: Plant | None = None, rho: float = 0.0, gain: float = 1.0,
-                 q_filter: LearningFilter | None = None, bounds: BoundsLike = None, rate_bounds: BoundsLike = None,
+                 bounds: BoundsLike = None, rate_bounds: BoundsLike = None,
                  output_bounds: BoundsLike = None, solver: str = "CLARABEL",
-                 condition_limit: float = CONDITION_LIMIT) -> None:
+                 condition_limit: float = CONDITION_LIMIT, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
         self.model, self.rho, self.gain, self.q_filter = model, rho, gain, q_filter
         self.bounds, self.rate_bounds, self.output_bounds = bounds, rate_bounds, output_bounds
@@ -134,12 +133,12 @@ class ModelInverse(LearningOperator):
             raise OutOfRangeError(f"{owner}: rho must be >= 0; got {rho}")
         if _scalar(owner, "gain", gain) <= 0:
             raise OutOfRangeError(f"{owner}: gain must be > 0; got {gain}")
-        if q_filter is not None and not isinstance(q_filter, LearningFilter):
-            raise ArgumentTypeError(f"{owner}: q_filter must be a LearningFilter or None; got {type(q_filter).__name__}")
-        if q_filter is not None and q_filter.channels != 1:
-            raise DimensionError(f"{owner}: q_filter must be a one-channel LearningFilter; got {q_filter!r}")
+        check_q_filter(owner, q_filter)
         for name, v in (("bounds", bounds), ("rate_bounds", rate_bounds), ("output_bounds", output_bounds)):
             check_bounds(owner, name, v)
+        if q_filter is not None and self.constrained:
+            raise ArgumentError(f"{owner}: q_filter with constraints: Q(u + du) would leave the set the programme"
+                                " keeps u in; give the constraints or the Q-filter")
         if self.constrained and float(gain) != 1.0:
             raise ArgumentError(f"{owner}: with constraints the increment is the programme's optimum; gain must be 1;"
                                 f" got {gain}")
@@ -162,8 +161,8 @@ class ModelInverse(LearningOperator):
 
     def _more_tags(self) -> dict[str, Any]:
         # the exact inverse of a block lower-triangular lifted model is block lower triangular
-        return {"linear": self.q_filter is None and not self.constrained, "constrained": self.constrained,
-                "causal": self._exact and self.q_filter is None,
+        # (a non-causal q_filter makes the law non-causal: LearningOperator.tags)
+        return {"linear": not self.constrained, "constrained": self.constrained, "causal": self._exact,
                 "uses_reference": self.output_bounds is not None, "requires_reference": self.output_bounds is not None}
 
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
@@ -238,12 +237,8 @@ class ModelInverse(LearningOperator):
         return gain * unvec(du, self.lifted_.nu)
 
     def _update(self, u: np.ndarray, e: np.ndarray, history: list[np.ndarray]) -> np.ndarray:
-        """:math:`Q_f(u_k + \\Delta u)`; see the class docstring."""
-        lifted = self.lifted_
-        nxt = u + self._inverse_increment(u, e)
-        if self.q_filter is not None:
-            nxt = np.hstack([self.q_filter.apply(nxt[:, [j]]) for j in range(lifted.nu)])
-        return nxt
+        """:math:`u_k + \\Delta u` (the template applies :math:`Q_f`); see the class docstring."""
+        return u + self._inverse_increment(u, e)
 
     @property
     def certificate_(self) -> KKTCertificate:
@@ -255,9 +250,6 @@ class ModelInverse(LearningOperator):
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
         r"""``(L0, None)`` with :math:`L_0 = \gamma \hat G^{-1}` or :math:`(\hat G^T \hat G + \rho I)^{-1} \hat G^T`."""
         self._check_designed("lifted_matrices")
-        if self.q_filter is not None:
-            raise CapabilityError(f"{type(self).__name__}: with a Q-filter, u_(k+1) = Q_f u_k + ...: no (L0, L1) form"
-                                  " (tags().linear is False)")
         if self.inner_ is not None:
             L0, _ = self.inner_.lifted_matrices()
             return float(self.gain) * L0, None
@@ -291,10 +283,12 @@ class StableInverseLaw(LearningOperator):
         zeros = self._model.zeros().per_output[0]
         return {"causal": bool(zeros.size == 0 or np.max(np.abs(zeros)) < 1.0)}
 
-    def __init__(self, model: Plant | None = None, gain: float = 1.0) -> None:
+    def __init__(self, model: Plant | None = None, gain: float = 1.0,
+                 q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
-        self.model, self.gain = model, gain
+        self.model, self.gain, self.q_filter = model, gain, q_filter
         _check_model(owner, model)
+        check_q_filter(owner, q_filter)
         if _scalar(owner, "gain", gain) <= 0:
             raise OutOfRangeError(f"{owner}: gain must be > 0; got {gain}")
 

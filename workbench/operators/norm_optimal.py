@@ -46,6 +46,7 @@ from ..convex import (
     lifted_programme,
 )
 from ..exceptions import (
+    ArgumentError,
     ArgumentTypeError,
     CapabilityError,
     ChoiceError,
@@ -55,6 +56,7 @@ from ..exceptions import (
     OutOfRangeError,
     SolverFailure,
 )
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, unvec, vec
 from .base import LearningOperator
 from .registry import register
@@ -169,9 +171,10 @@ class NormOptimal(LearningOperator):
                  rate_bounds: BoundsLike = None, output_bounds: BoundsLike = None,
                  inequalities: tuple[np.ndarray | sp.spmatrix, np.ndarray] | None = None, solver: str = "CLARABEL",
                  formulation: Literal["auto", "dense", "sparse"] = "auto",
-                 solver_options: Mapping[str, Any] | None = None) -> None:
+                 solver_options: Mapping[str, Any] | None = None, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
         self.Q, self.R, self.S = Q, R, S
+        self.q_filter = q_filter
         self.bounds, self.rate_bounds, self.output_bounds = bounds, rate_bounds, output_bounds
         self.inequalities = inequalities
         self.solver, self.formulation, self.solver_options = solver, formulation, solver_options
@@ -190,6 +193,10 @@ class NormOptimal(LearningOperator):
             raise ChoiceError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
         if solver_options is not None and not isinstance(solver_options, Mapping):
             raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
+        check_q_filter(owner, q_filter)
+        if q_filter is not None and self.constrained:
+            raise ArgumentError(f"{owner}: q_filter with constraints: Q(u + du) would leave the set the programme"
+                                " keeps u in; give the constraints or the Q-filter")
 
     @property
     def constrained(self) -> bool:

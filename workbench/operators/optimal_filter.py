@@ -54,7 +54,7 @@ from ..exceptions import (
     TimeDomainError,
     UnstableSystemError,
 )
-from ..filters import LearningFilter
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
 from ..plants import Plant
 from ..stability import CriterionResult, learning_criterion
@@ -543,8 +543,11 @@ class OptimalFilter(FilterLaw):
         solver: str = "CLARABEL",
         solver_options: Mapping[str, Any] | None = None,
         exchange: bool = True,
+        q_filter: LearningFilter | QFilterSpec | None = None,
     ) -> None:
         owner = type(self).__name__
+        self.q_filter = q_filter
+        check_q_filter(owner, q_filter)
         self.n_causal, self.n_noncausal, self.plants, self.uncertainty = n_causal, n_noncausal, plants, uncertainty
         self.hf_bound, self.n_grid, self.solver, self.solver_options = hf_bound, n_grid, solver, solver_options
         self.exchange = exchange

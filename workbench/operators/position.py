@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ArgumentTypeError, DimensionError, TimeDomainError
-from ..filters import LearningFilter
+from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
 from ..plants import Plant
 from .base import FilterLaw
@@ -61,8 +61,9 @@ class PositionInverse(FilterLaw):
     """
 
 
-    def __init__(self, model: Plant | None = None) -> None:
-        self.model = model
+    def __init__(self, model: Plant | None = None, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
+        self.model, self.q_filter = model, q_filter
+        check_q_filter(type(self).__name__, q_filter)
         if model is not None and not isinstance(model, Plant):
             raise ArgumentTypeError(f"{type(self).__name__}: model must be a Plant or None; got {type(model).__name__}")
 
