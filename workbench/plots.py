@@ -9,7 +9,7 @@ open behind the caller's back); Jupyter displays a returned ``Figure`` inline, a
   Q-filtered law when given;
 * :func:`tracking`: the output :math:`y_k` against the reference :math:`y_d`, and the error;
 * :func:`inputs`: the input :math:`u_k` per trial, and :math:`\max|u_k|` over the trial and over its last
-  tenth (an input that grows at the end of the trial is a non-causal filter feeding on the last samples);
+  5 % (an input that grows at the end of the trial is a non-causal filter feeding on the last samples);
 * :func:`criterion_response`: Suzuki et al.'s :math:`|1 - H G|` (eq. (15)), or :math:`|Q (1 - H G)|`
   with a robustness filter, against frequency with the unit line, for the model and the true plants;
 * :func:`nyquist`: the curve of :math:`1 - H G` (or :math:`Q (1 - H G)`) against the unit circle: the
@@ -44,8 +44,9 @@ __all__ = [
     "END_FRACTION", "criterion_response", "error_norms", "html", "inputs", "nyquist", "summary", "tracking",
 ]
 
-#: The last fraction of the trial over which :func:`inputs` shows :math:`\max |u_k|` (the "end").
-END_FRACTION = 0.1
+#: The last fraction of the trial over which :func:`inputs` shows :math:`\max |u_k|` (the "end"): the tail
+#: that the input-growth warning of :func:`workbench.simulation.trials.input_growth` watches (5 %).
+END_FRACTION = 0.05
 
 
 # ---------------------------------------------------------------------------- argument handling
@@ -105,6 +106,12 @@ def _t_input(h: History) -> np.ndarray:
     r"""Input times :math:`iT`: the history's output times are :math:`(i + r) T`, so ``t - t[0]``."""
     t_in = getattr(h, "t_input", None)
     return np.asarray(t_in, dtype=float) if t_in is not None else h.t - h.t[0]
+
+
+def _max_input(h: History) -> np.ndarray:
+    r""":math:`\max_{i,j} |u_k(i)_j|` per trial: ``History.max_input`` when it holds one value per trial."""
+    mx = np.asarray(getattr(h, "max_input", np.zeros(0)), dtype=float).reshape(-1)
+    return mx if mx.size == h.n_trials else np.max(np.abs(h.u), axis=(1, 2))
 
 
 # ---------------------------------------------------------------------------- trials
@@ -261,8 +268,7 @@ def inputs(history: History, trials: Sequence[int] | None = None, end_fraction: 
     left.axvspan(t_in[N - n_end], t_in[-1], color="0.85", zorder=0, label="end of the trial")
     left.set(xlabel="t (s)", ylabel="u", title=title or "Input per trial")
     left.legend(fontsize=7)
-    whole = getattr(h, "max_input", None)
-    whole = np.max(np.abs(h.u), axis=(1, 2)) if whole is None else np.asarray(whole, dtype=float).reshape(-1)
+    whole = _max_input(h)
     end = np.max(np.abs(h.u[:, N - n_end:, :]), axis=(1, 2))
     trial_no = np.arange(1, K + 1)
     right.plot(trial_no, whole, "o-", ms=3, label=r"$\max |u_k|$ over the trial")
@@ -510,9 +516,7 @@ def _history_rows(h: Any) -> list[tuple[str, str]]:
     if K:
         rows.append(("l2 error, first -> last", f"{h.l2_error[0]:.4g} -> {h.l2_error[-1]:.4g}"))
         rows.append(("sup error, first -> last", f"{h.sup_error[0]:.4g} -> {h.sup_error[-1]:.4g}"))
-        mx = getattr(h, "max_input", None)
-        mx = np.max(np.abs(h.u), axis=(1, 2)) if mx is None else np.asarray(mx, dtype=float).reshape(-1)
-        rows.append(("max |u|, last trial", f"{mx[-1]:.4g}"))
+        rows.append(("max |u|, last trial", f"{_max_input(h)[-1]:.4g}"))
     runs = getattr(h, "plant_runs", None)
     if runs is not None:
         rows.append(("plant runs", str(int(np.sum(runs)))))

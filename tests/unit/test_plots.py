@@ -97,7 +97,7 @@ def test_inputs_plots_each_trial_and_the_growth_at_the_end(histories):
     np.testing.assert_array_equal(u_last.get_ydata(), h.u[-1, :, 0])
     whole, end = right.get_lines()
     np.testing.assert_allclose(whole.get_ydata(), np.abs(h.u).max(axis=(1, 2)))
-    np.testing.assert_allclose(end.get_ydata(), np.abs(h.u[:, 40:, :]).max(axis=(1, 2)))  # last 10 of 50 samples
+    np.testing.assert_allclose(end.get_ydata(), np.abs(h.u[:, 40:, :]).max(axis=(1, 2)))  # the last 10 of 50 samples (20 %)
     assert len(plots.inputs(h).axes[0].get_lines()) == 5  # five trials spread from first to last by default
     with pytest.raises(OutOfRangeError, match=r"end_fraction must be a number in \(0, 1\]; got 0"):
         plots.inputs(h, end_fraction=0)
