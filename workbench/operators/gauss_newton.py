@@ -29,10 +29,11 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .._validation import as_real_array, as_trial_signal, check_shape, positive_float, positive_int
+from .._validation import as_real_array, as_trial_signal, check_shape, positive_float
 from ..convex import KKTCertificate
 from ..exceptions import ArgumentError, ArgumentTypeError, DimensionError, OutOfRangeError, WorkbenchError
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
+from ..nonlinear import NonlinearTrial, _jacobians  # NonlinearTrial moved to workbench.nonlinear; re-exported here
 from .base import LearningOperator
 from .registry import register
 
@@ -45,96 +46,6 @@ class ServoArm(Protocol):
 
     def servo_step(self, T: float, Kp: Any, Kv: Any) -> Any:
         """The casadi function ``(x, U) -> x_next`` of one period ``T`` of the servoed arm."""
-
-
-class NonlinearTrial:
-    r"""One trial of a nonlinear sampled plant: simulate it and linearise it along a trajectory.
-
-    Parameters
-    ----------
-    step : casadi.Function
-        :math:`(x, u) \mapsto x_{next} = f(x, u)`, one sampling period (``nx`` and ``nu`` column vectors).
-    C : array_like ``(ny, nx)``
-        The output map :math:`y = C x`.
-    N : int
-        Input samples per trial.
-    dt : float
-        Sampling period (s).
-    x0 : array_like ``(nx,)``, optional
-        Initial state (the same every trial: identical reset); zeros by default.
-    name : str
-        For messages.
-
-    Attributes
-    ----------
-    N, nu, ny, nx, dt, r : int or float
-        The trial's sizes, period and relative degree (1: :math:`u(i)` first shows in :math:`y(i + 1)`).
-    t_output : ndarray
-        Output times :math:`(i + 1) T`, ``i = 0..N-1`` (the reference's grid).
-    """
-
-    r = 1
-
-    def __init__(self, step: Any, C: Any, N: int, dt: float, x0: Any = None, name: str = "") -> None:
-        owner = "NonlinearTrial"
-        import casadi as ca
-
-        if not isinstance(step, ca.Function) or step.n_in() != 2 or step.n_out() != 1:
-            raise ArgumentTypeError(f"{owner}: step must be a casadi Function (x, u) -> x_next; got {step!r}")
-        self.step = step
-        self.nx, self.nu = int(step.size1_in(0)), int(step.size1_in(1))
-        self.C = as_real_array(owner, "C", C, ndim=2)
-        check_shape(owner, "C", self.C, (None, self.nx))
-        self.ny = self.C.shape[0]
-        self.N = positive_int(owner, "N", N)
-        self.dt = positive_float(owner, "dt", dt)
-        self.x0 = np.zeros(self.nx) if x0 is None else as_real_array(owner, "x0", x0).reshape(-1)
-        check_shape(owner, "x0", self.x0, (self.nx,))
-        self.name = name
-        self.t_output = self.dt * np.arange(1, self.N + 1)
-        x, u = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.nu)
-        xn = step(x, u)
-        jac = ca.Function("step_jacobians", [x, u], [ca.jacobian(xn, x), ca.jacobian(xn, u)])
-        self._jacobians = jac.map(self.N)
-        self._trial = step.mapaccum("trial", self.N)
-
-    @classmethod
-    def arm(cls, arm: ServoArm, T: float, Kp: Any, Kv: Any, N: int, x0: Any = None) -> NonlinearTrial:
-        """The servoed arm's trial (``TwoLinkArm.servo_step``): states ``(q1, q2, w1, w2, i1, i2)``, outputs
-        the angles and velocities (Suzuki et al., Fig. 3, eq. (18))."""
-        step = arm.servo_step(float(T), np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float))
-        nx = int(step.size1_in(0))
-        C = np.hstack([np.eye(4), np.zeros((4, nx - 4))])
-        return cls(step, C, N, T, x0, name="arm")
-
-    def simulate(self, u: Any) -> np.ndarray:
-        """The states ``x(0..N)``, ``(N + 1, nx)``, for the inputs ``u`` ``(N, nu)``."""
-        u = as_trial_signal("NonlinearTrial.simulate", "u", u, self.N, self.nu)
-        X = np.asarray(self._trial(self.x0, u.T)).T
-        return np.vstack([self.x0, X.reshape(self.N, self.nx)])
-
-    def outputs(self, X: np.ndarray) -> np.ndarray:
-        """:math:`y(1..N) = C x(1..N)`, ``(N, ny)``."""
-        return np.asarray(X)[1:] @ self.C.T
-
-    def response(self, u: Any) -> np.ndarray:
-        """The outputs ``y(1..N)`` of one trial with the inputs ``u``."""
-        return self.outputs(self.simulate(u))
-
-    def jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(A_t, B_t)``, ``(N, nx, nx)`` and ``(N, nx, nu)``, along states ``X`` ``(>= N, nx)`` and inputs ``U``."""
-        return _jacobians(self._jacobians, self.N, self.nx, self.nu, X, U)
-
-    def __repr__(self) -> str:
-        label = f" {self.name!r}" if self.name else ""
-        return f"<NonlinearTrial{label}: N={self.N}, {self.nx} states, {self.nu} input(s), {self.ny} output(s)>"
-
-
-def _jacobians(mapped: Any, N: int, nx: int, nu: int, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    A, B = mapped(np.asarray(X)[:N].T, np.asarray(U).T)
-    A = np.asarray(A).reshape(nx, N, nx).transpose(1, 0, 2)  # casadi stacks the N blocks side by side
-    B = np.asarray(B).reshape(nx, N, nu).transpose(1, 0, 2)
-    return A, B
 
 
 @register

@@ -52,6 +52,7 @@ from ..exceptions import (  # noqa: F401 - ArmDivergenceError, UnreachableError 
     UnreachableError,
     WorkbenchError,
 )
+from ..nonlinear import NonlinearPlant
 from ..plants import Plant
 from ..servo import SUZUKI_WN, SUZUKI_ZETA, DCMotorJoint, servo, suzuki_gains
 
@@ -224,6 +225,7 @@ class TwoLinkArm:
         self.ode: ca.Function = arm_ode(self.params, k.Jm, k.Dm, k.KE, k.KT, k.Ra, k.La, k.N)
         self._steps: dict[tuple, ca.Function] = {}
         self._trials: dict[tuple, ca.Function] = {}
+        self._cache: dict[str, NonlinearPlant] = {}
 
     @classmethod
     def suzuki(cls, gravity: float = 0.0) -> TwoLinkArm:
@@ -362,11 +364,33 @@ class TwoLinkArm:
         """Sub-steps per period so that the RK4 sub-step is at most 0.25 ms."""
         return max(1, math.ceil(positive_float("TwoLinkArm", "T", T) / MAX_SUBSTEP - 1e-9))
 
+    def plant(self) -> NonlinearPlant:
+        r"""The arm as a continuous :class:`~workbench.nonlinear.NonlinearPlant`: :math:`\dot x = f(x, v)` the
+        module equations (:attr:`ode`, the motor voltages ``v`` as inputs), :math:`y = (q_1, q_2, \omega_1, \omega_2)`."""
+        if "plant" not in self._cache:
+            C = np.hstack([np.eye(4), np.zeros((4, 2))])
+            self._cache["plant"] = NonlinearPlant(self.ode, C, nx=6, nu=2, name="two-link arm")
+        return self._cache["plant"]
+
+    def servo_plant(self, T: float, Kp, Kv, substeps: int | None = None) -> NonlinearPlant:
+        r"""The servoed arm as a sampled :class:`~workbench.nonlinear.NonlinearPlant` (Suzuki et al., Fig. 3, eq. (18)):
+        :meth:`plant` sampled with the voltage held (RK4, ``substeps`` sub-steps, default :meth:`default_substeps`),
+        under the sampled servo :math:`v(i) = U(i) - K_P q(i) - K_V \omega(i)`; its input is the servo command ``U``."""
+        owner = "TwoLinkArm.servo_plant"
+        T = positive_float(owner, "T", T)
+        Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
+        n = self.default_substeps(T) if substeps is None else positive_int(owner, "substeps", substeps)
+        K = np.zeros((2, 6))
+        K[[0, 1], [0, 1]] = Kp
+        K[[0, 1], [2, 3]] = Kv
+        return self.plant().discretize(T, substeps=n).with_state_feedback(K, name="servoed two-link arm")
+
     def servo_step(self, T: float, Kp, Kv, substeps: int | None = None) -> ca.Function:
         """``(x[6], U[2]) -> x_next[6]``: one period ``T`` of the Fig. 3 servo on both joints.
 
         The voltage ``v = U - Kp q(i) - Kv w(i)`` is held over the period (ZOH); fixed-step RK4 with
-        ``substeps`` sub-steps (default :meth:`default_substeps`). Built once per arguments and cached.
+        ``substeps`` sub-steps (default :meth:`default_substeps`). Built once per arguments and cached:
+        the step of :meth:`servo_plant`, ``plant().discretize(T, substeps).with_state_feedback(K)``.
         """
         owner = "TwoLinkArm.servo_step"
         T = positive_float(owner, "T", T)
@@ -379,18 +403,8 @@ class TwoLinkArm:
                 f" {1e3 / fastest:.3g} ms (RK4 needs h |lambda| < 2.785; use >= {int(np.ceil(T * fastest / 2.0))})"
             )
         key = (T, tuple(Kp), tuple(Kv), n)
-        if key not in self._steps:
-            x, U = ca.SX.sym("x", 6), ca.SX.sym("U", 2)
-            v = U - Kp * x[0:2] - Kv * x[2:4]
-            h = T / n
-            xk = x
-            for _ in range(n):  # unrolled in SX: one flat expression graph per period
-                k1 = self.ode(xk, v)
-                k2 = self.ode(xk + 0.5 * h * k1, v)
-                k3 = self.ode(xk + 0.5 * h * k2, v)
-                k4 = self.ode(xk + h * k3, v)
-                xk = xk + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
-            self._steps[key] = ca.Function("arm_servo_step", [x, U], [xk], ["x", "U"], ["x_next"])
+        if key not in self._steps:  # the generic path: the arm's plant, sampled, under the sampled servo
+            self._steps[key] = self.servo_plant(T, Kp, Kv, n).step
         return self._steps[key]
 
     def trial_function(self, T: float, Kp, Kv, N: int, substeps: int | None = None) -> ca.Function:
