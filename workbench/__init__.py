@@ -45,6 +45,8 @@ simulation.adaptive_learning        Wang and Chen's loop with adaptive backstepp
 
 The nonlinear arm
 -----------------
+NonlinearPlant                      your own nonlinear plant (casadi): sampled by ZOH, trials, linearisations
+NonlinearTrial                      one trial of it: response(u, w), jacobians, linearised() (``nonlinear``)
 simulation.TwoLinkArm               Tables 1 and 2 in casadi: servo step, whole trials, kinematics
 simulation.learn_on_arm             per-joint laws on the arm; ``GaussNewtonILC`` (linearised per trial)
 
@@ -72,6 +74,7 @@ _LAZY = {
     "Plant": "plants", "PlantZeros": "plants", "as_plant": "plants",
     "ClosedLoop": "loops", "PID": "loops",
     "LiftedSystem": "lifted", "lift": "lifted", "unvec": "lifted", "vec": "lifted",
+    "NonlinearPlant": "nonlinear", "NonlinearTrial": "nonlinear",
     "LearningFilter": "filters",
     # learning operators and their programmes
     "Arimoto": "operators", "DType": "operators", "KimBien": "operators", "LearningOperator": "operators",
@@ -113,6 +116,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .filters import LearningFilter
     from .lifted import LiftedSystem, lift, unvec, vec
     from .loops import PID, ClosedLoop
+    from .nonlinear import NonlinearPlant, NonlinearTrial
     from .operators import (
         Arimoto,
         BezoutOperator,
@@ -137,6 +141,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
 
 __all__ = [
+    "NonlinearPlant", "NonlinearTrial",
     "ClosedLoop", "PID", "as_plant",
     "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
     "PseudoInverseOperator", "all_operators", "register",
