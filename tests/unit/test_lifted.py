@@ -129,6 +129,7 @@ class TestStructure:
         np.testing.assert_allclose(L.t_input, 0.01 * np.arange(5), rtol=1e-15)
         np.testing.assert_allclose(L.t_output, 0.01 * (np.arange(5) + 2), rtol=1e-15)
         assert L.dt == 0.01
+        assert L.name == "" and lift(_plant_r(2).with_name("servo"), 5).name == "servo"
 
     def test_vec_is_sample_major(self):
         s = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])

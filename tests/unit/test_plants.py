@@ -15,7 +15,15 @@ import scipy.signal as sig
 from hypothesis import given
 
 from tests.strategies import stable_discrete_plants
-from workbench import DimensionError, ImproperError, NonFiniteError, Plant, PlantZeros, TimeDomainError
+from workbench import (
+    DimensionError,
+    ImproperError,
+    NonFiniteError,
+    Plant,
+    PlantZeros,
+    TimeDomainError,
+    UnstableSystemError,
+)
 from workbench.exceptions import ArgumentError, ArgumentTypeError, ChoiceError, OutOfRangeError
 
 W = np.logspace(-2, 2, 41)  # rad/s, continuous plants
@@ -394,6 +402,21 @@ class TestPoles:
     def test_static_gain_has_no_poles(self):
         p = Plant.from_tf([2.0], [1.0])
         assert p.poles().size == 0 and p.is_stable()
+
+    def test_unstable_poles_and_require_stable_name_them(self):
+        # discrete: on or outside the unit circle (1.0 and -1.25 of the chosen roots); continuous:
+        # the closed right half-plane (0 and 0.5 +- 2j)
+        # (diagonal A: eigenvalues exact; roots of a polynomial put the pole at 1 at 1 - 1e-16)
+        pd = Plant.from_ss(np.diag([0.5, 1.0, -1.25]), np.ones(3), np.ones((1, 3)), dt=0.1, name="pd")
+        np.testing.assert_allclose(_sorted(pd.unstable_poles()), _sorted([1.0, -1.25]), rtol=1e-10)
+        with pytest.raises(UnstableSystemError, match=r"my step: Plant 'pd' is unstable \(pole of modulus 1\.25;"
+                           r" 2 pole\(s\) on or outside the unit circle: -1\.25\+0j, 1\+0j\)"):
+            pd.require_stable("my step")
+        pc = Plant.from_tf([1.0], np.poly([-1.0, 0.0, 0.5 + 2j, 0.5 - 2j]).real, name="pc")
+        np.testing.assert_allclose(_sorted(pc.unstable_poles()), _sorted([0.0, 0.5 + 2j, 0.5 - 2j]), atol=1e-10)
+        with pytest.raises(UnstableSystemError, match=r"3 pole\(s\) in the closed right half-plane"):
+            pc.require_stable("x")
+        Plant.from_tf([1.0], [1.0, 0.5], dt=0.1).require_stable("a stable plant passes")
 
 
 class TestZeros:
