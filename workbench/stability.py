@@ -15,9 +15,15 @@ Three families of criteria.
    forms coincide. :func:`learning_criterion` computes it exactly (an H-infinity norm, by SLICOT's
    ``AB13DD`` through python-control and slycot) or on a dense grid refined at the peak.
 
+   With a robustness filter, :math:`u_{k+1} = Q(u_k + H e_k)`, the input obeys
+   :math:`U_{k+1} = Q(1 - H G) U_k + Q H (R - D)` and the criterion becomes
+   :math:`\sup_\omega |Q (1 - H G)| < 1` (Norrlöf and Gunnarsson, 2002; Bristow, Tharayil and Alleyne,
+   2006, section III). The error then converges to a nonzero floor (:func:`q_floor`).
+
 2. **Lifted criteria** over a finite trial, for any operator with lifted matrices
-   :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}`: the spectral radius of the trial-to-trial map
-   (asymptotic convergence) and its induced 2-norm (monotone convergence).
+   :math:`u_{k+1} = Q(u_k + L_0 e_k + L_1 e_{k-1})`: the spectral radius of the trial-to-trial map
+   (asymptotic convergence) and its induced 2-norm (monotone convergence); with ``Q`` those of the
+   input map :math:`Q(I - L_0 G)`.
 
 3. **Kim and Bien's conditions** :math:`\|I - \Gamma C B\| \le \rho < 1` (eqs. (9), (23)) with the
    two-trial recursion :math:`x_{k+2} \le r x_{k+1} + s x_k` in a :math:`\lambda`-norm
@@ -31,14 +37,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import positive_int, real_gain
-from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, TimeDomainError, UnstableSystemError
+from ._validation import as_trial_signal, positive_int, real_gain
+from .exceptions import (
+    ArgumentTypeError,
+    CapabilityError,
+    ChoiceError,
+    DimensionError,
+    TimeDomainError,
+    UnstableSystemError,
+)
 from .filters import LearningFilter
+from .filters import q_filter as build_q_filter
+from .lifted import unvec, vec
 from .plants import Plant, as_plant
 
 __all__ = [
     "CriterionResult", "KimBienConditions", "LiftedCriteria", "criterion_response", "kim_bien_conditions",
-    "learning_criterion", "lifted_criteria", "unstable_zero_bound",
+    "learning_criterion", "lifted_criteria", "q_floor", "unstable_zero_bound",
 ]
 
 # --------------------------------------------------------------------------- H-infinity criterion
@@ -61,6 +76,8 @@ class CriterionResult:
         ``"siso"``, ``"simo"`` (the :math:`\lambda_1` of eqs. (11)-(15)) or ``"mimo"`` (eq. (9)).
     method : str
         ``"exact"`` (H-infinity norm) or ``"grid"``.
+    q_filtered : bool
+        The value is :math:`\sup |Q (1 - H G)|` (a robustness filter was given).
     """
 
     value: float
@@ -68,11 +85,13 @@ class CriterionResult:
     satisfied: bool
     form: str
     method: str
+    q_filtered: bool = False
 
     def __repr__(self) -> str:
         verdict = "satisfied" if self.satisfied else "NOT satisfied"
+        what = "sup |Q(1 - HG)|" if self.q_filtered else "sup"
         return (
-            f"<CriterionResult {self.form} {self.method}: sup = {self.value:.6g} at"
+            f"<CriterionResult {self.form} {self.method}: {what} = {self.value:.6g} at"
             f" {self.frequency:.6g} rad/s, {verdict}>"
         )
 
@@ -126,22 +145,42 @@ def _check_pair(plant: Plant, rows: list[LearningFilter]) -> str:
     return form
 
 
-def criterion_response(plant: Plant, H, w) -> np.ndarray:
-    r"""The criterion's frequency function at ``w`` (rad/s): :math:`|1 - HG|` or :math:`\bar\sigma(I - GH)`."""
+def _q_of(plant: Plant, q_filter) -> LearningFilter | None:
+    """The criterion's Q-filter for the plant's period (``workbench.filters.q_filter``), or None."""
+    if q_filter is None:
+        return None
+    return build_q_filter(q_filter, plant.require_discrete("learning_criterion"))
+
+
+def criterion_response(plant: Plant, H, w, q_filter=None) -> np.ndarray:
+    r"""The criterion's frequency function at ``w`` (rad/s): :math:`|1 - HG|` or :math:`\bar\sigma(I - GH)`;
+    with ``q_filter``, :math:`|Q|\,|1 - HG|` (square MIMO: :math:`|Q|\,\bar\sigma(I - HG)`, the input map).
+
+    A zero-phase ``Q`` has the real response :math:`|F|^2` (``LearningFilter.frequency_response``)."""
     plant = as_plant(plant, owner="criterion_response")
     rows = _as_rows(H)
     form = _check_pair(plant, rows)
+    Q = q_filter if isinstance(q_filter, LearningFilter) and q_filter.dt == plant.dt else _q_of(plant, q_filter)
     w = np.atleast_1d(np.asarray(w, dtype=float))
     G = plant.frequency_response(w)  # (n, ny, nu)
     Hm = np.concatenate([h.frequency_response(w) for h in rows], axis=1)  # (n, nu, ny)
     if form in ("siso", "simo"):
-        return np.abs(1.0 - (Hm @ G)[:, 0, 0])
-    S = np.eye(plant.ny)[None] - G @ Hm
-    return np.linalg.svd(S, compute_uv=False)[:, 0]
+        f = np.abs(1.0 - (Hm @ G)[:, 0, 0])
+    elif Q is None:
+        f = np.linalg.svd(np.eye(plant.ny)[None] - G @ Hm, compute_uv=False)[:, 0]
+    else:  # u_(k+1) = Q (I - H G) u_k: the input side
+        f = np.linalg.svd(np.eye(plant.nu)[None] - Hm @ G, compute_uv=False)[:, 0]
+    if Q is not None:
+        f = f * np.abs(Q.frequency_response(w)[:, 0, 0])
+    return f
 
 
-def _criterion_system(plant: Plant, rows: list[LearningFilter], form: str):
-    r"""The causal system :math:`z^{-\ell}(1 - H G)` (or :math:`z^{-\ell}(I - G H)`), python-control."""
+def _criterion_system(plant: Plant, rows: list[LearningFilter], form: str, Q: LearningFilter | None = None):
+    r"""The causal system :math:`z^{-\ell}(1 - H G)` (or :math:`z^{-\ell}(I - G H)`), python-control.
+
+    With ``Q``: :math:`z^{-\ell - \ell_Q} Q (1 - H G)` (square MIMO: the input side :math:`I - HG`); a
+    zero-phase :math:`Q = F(z) F(1/z)` enters as :math:`F^2`, which has the same magnitude on the unit
+    circle (:math:`|F(1/z)| = |F(z)|` there, real coefficients)."""
     import control as ct
 
     dt = plant.dt
@@ -160,13 +199,21 @@ def _criterion_system(plant: Plant, rows: list[LearningFilter], form: str):
     if form in ("siso", "simo"):
         loop = Hsys * Gsys  # 1 x 1
         n_out = 1
-    else:
+    elif Q is None:
         loop = Gsys * Hsys  # ny x ny
         n_out = plant.ny
+    else:
+        loop = Hsys * Gsys  # nu x nu: the input map Q (I - H G)
+        n_out = plant.nu
     delay = ct.ss(ct.tf([1.0], [1.0] + [0.0] * lead, dt)) if lead else ct.ss([], [], [], 1.0, dt)
     if n_out > 1:
         delay = ct.append(*([delay] * n_out))
-    return delay - loop, lead
+    sys = delay - loop
+    if Q is not None:
+        F = Q.forward().causal_part().to_control()  # z^{-lead_Q} Q (its forward pass when zero-phase)
+        for _ in range(2 if Q.zero_phase else 1):
+            sys = (ct.append(*([F] * n_out)) if n_out > 1 else F) * sys
+    return sys, lead
 
 
 def _stack_rows(systems):
@@ -186,23 +233,24 @@ def _blkdiag(mats):
     return sla.block_diag(*mats)
 
 
-def _criterion_exact(plant: Plant, rows: list[LearningFilter], form: str) -> tuple[float, float]:
+def _criterion_exact(plant: Plant, rows: list[LearningFilter], form: str,
+                     Q: LearningFilter | None = None) -> tuple[float, float]:
     import control as ct
 
-    sys, _ = _criterion_system(plant, rows, form)
+    sys, _ = _criterion_system(plant, rows, form, Q)
     gpeak, fpeak = ct.linfnorm(sys, tol=1e-12)
     return float(gpeak), float(fpeak)
 
 
 def _criterion_grid(
-    plant: Plant, rows: list[LearningFilter], n_grid: int, refine: int = 5
+    plant: Plant, rows: list[LearningFilter], n_grid: int, refine: int = 5, Q: LearningFilter | None = None
 ) -> tuple[float, float]:
     """Dense grid on ``[0, pi/T]``, then bounded scalar maximisation around the highest peaks."""
     import scipy.optimize as opt  # on first use: ``import workbench`` does not load scipy.optimize
 
     w_n = np.pi / plant.dt
     w = np.linspace(0.0, w_n, n_grid)
-    f = criterion_response(plant, rows, w)
+    f = criterion_response(plant, rows, w, Q)
     # local maxima of the sampled function, including the end points
     interior = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
     cand = np.unique(np.concatenate([[0, n_grid - 1], interior]))
@@ -211,7 +259,7 @@ def _criterion_grid(
     for k in cand:
         lo, hi = w[max(k - 1, 0)], w[min(k + 1, n_grid - 1)]
         res = opt.minimize_scalar(
-            lambda x: -criterion_response(plant, rows, [x])[0],
+            lambda x: -criterion_response(plant, rows, [x], Q)[0],
             bounds=(lo, hi),
             method="bounded",
             options={"xatol": 1e-12 * w_n, "maxiter": 500},
@@ -223,11 +271,14 @@ def _criterion_grid(
 
 
 def learning_criterion(
-    plant: Plant, H, method: str = "exact", n_grid: int = 8192
+    plant: Plant, H, method: str = "exact", n_grid: int = 8192, q_filter=None
 ) -> CriterionResult:
     r"""Suzuki et al.'s learning stability criterion, eq. (15) (eq. (9) for square MIMO).
 
     .. math:: \| \lambda_1 \|_\infty = \sup_{0 \le \omega \le \pi/T} |1 - H(e^{j\omega T}) G(e^{j\omega T})| < 1
+
+    and, with a robustness filter (:math:`u_{k+1} = Q(u_k + H e_k)`), :math:`\sup_\omega |Q (1 - H G)| < 1`
+    (Norrlöf and Gunnarsson, 2002; see the module docstring).
 
     Parameters
     ----------
@@ -240,7 +291,13 @@ def learning_criterion(
     method : {"exact", "grid"}
         ``"exact"``: the H-infinity norm by SLICOT ``AB13DD`` (slycot), which copes with the
         poles at the origin of the lead's delay. ``"grid"``: ``n_grid`` frequencies refined at
-        the highest peaks by bounded scalar optimisation.
+        the highest peaks by bounded scalar optimisation. A zero-phase ``H`` (no causal realisation) is
+        always evaluated on the grid (``method`` of the result says so).
+    q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
+        The law's robustness filter ``Q`` (built for the plant's period by ``workbench.filters.q_filter``).
+        The exact method multiplies the causal system by :math:`z^{-\ell_Q} Q` (by :math:`F^2` for a
+        zero-phase :math:`Q = F(z) F(1/z)`: the same magnitude on the unit circle). Square MIMO with ``Q``:
+        :math:`|Q|\,\bar\sigma(I - H G)`, the input map.
 
     Raises
     ------
@@ -251,13 +308,17 @@ def learning_criterion(
     plant = as_plant(plant, owner="learning_criterion")
     rows = _as_rows(H)
     form = _check_pair(plant, rows)
-    if method == "exact":
-        value, freq = _criterion_exact(plant, rows, form)
-    elif method == "grid":
-        value, freq = _criterion_grid(plant, rows, positive_int("learning_criterion", "n_grid", n_grid))
-    else:
+    Q = _q_of(plant, q_filter)
+    if method not in ("exact", "grid"):
         raise ChoiceError(f"learning_criterion: method must be 'exact' or 'grid'; got {method!r}")
-    return CriterionResult(value=value, frequency=freq, satisfied=value < 1.0, form=form, method=method)
+    if method == "exact" and any(h.zero_phase for h in rows):
+        method = "grid"  # F(z) F(1/z) has no causal realisation
+    if method == "exact":
+        value, freq = _criterion_exact(plant, rows, form, Q)
+    else:
+        value, freq = _criterion_grid(plant, rows, positive_int("learning_criterion", "n_grid", n_grid), Q=Q)
+    return CriterionResult(value=value, frequency=freq, satisfied=value < 1.0, form=form, method=method,
+                           q_filtered=Q is not None)
 
 
 def unstable_zero_bound(plant: Plant) -> float:
@@ -283,18 +344,23 @@ class LiftedCriteria:
     Attributes
     ----------
     spectral_radius : float
-        Of the error map :math:`M_0 = I - G L_0` (one-trial laws) or of the block companion
-        :math:`\begin{pmatrix} I - G L_0 & -G L_1 \\ I & 0 \end{pmatrix}` (two-trial laws).
-        Below 1: the error converges for every initial error.
+        Of the trial-to-trial map :math:`M_0` (one-trial laws) or of the block companion
+        :math:`\begin{pmatrix} M_0 & M_1 \\ I & 0 \end{pmatrix}` (two-trial laws): the error map
+        :math:`M_0 = I - G L_0`, :math:`M_1 = -G L_1`, or with a Q-filter the input map
+        :math:`M_0 = Q(I - L_0 G)`, :math:`M_1 = -Q L_1 G`. Below 1: the trials converge for every
+        initial error.
     induced_norm : float
-        :math:`\|M_0\|_2` for one-trial laws; :math:`\|M_0\|_2 + \|G L_1\|_2` for two-trial laws,
-        a bound under which :math:`\max(\|e_{k+1}\|, \|e_k\|)` decreases every trial.
+        :math:`\|M_0\|_2` for one-trial laws; :math:`\|M_0\|_2 + \|M_1\|_2` for two-trial laws,
+        a bound under which :math:`\max(\|x_{k+1}\|, \|x_k\|)` decreases every trial (``x`` the error, or
+        with ``Q`` the input's distance to its limit).
     asymptotic, monotone : bool
         ``spectral_radius < 1`` and ``induced_norm < 1``.
     method : str
         How the eigenvalues were found: ``"triangular"`` (exactly, from the diagonals, when the
         maps are lower triangular, i.e. causal) or ``"eig"`` (dense eigenvalues; for highly
         non-normal maps these carry rounding errors of the size of the pseudospectra).
+    map : str
+        ``"error"`` (:math:`I - G L_0`) or ``"input"`` (:math:`Q (I - L_0 G)`, with a Q-filter).
     """
 
     spectral_radius: float
@@ -302,22 +368,46 @@ class LiftedCriteria:
     asymptotic: bool
     monotone: bool
     method: str
+    map: str = "error"
 
 
-def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None) -> LiftedCriteria:
-    r"""Spectral radius and induced norm of the trial-to-trial error map.
+def _matrix(owner: str, name: str, M, shape: tuple[int, int]) -> np.ndarray:
+    M = np.asarray(M, dtype=float)
+    if M.shape != shape:
+        raise DimensionError(f"{owner}: {name} must have shape {shape}; got {M.shape}")
+    return M
 
-    With :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}` and :math:`e = r - G u - d`,
 
-    .. math:: e_{k+1} = (I - G L_0) e_k - G L_1 e_{k-1}.
+def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
+                    Q: np.ndarray | None = None) -> LiftedCriteria:
+    r"""Spectral radius and induced norm of the trial-to-trial map.
+
+    With :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}` and :math:`e = r - G u - d`, the error map
+
+    .. math:: e_{k+1} = (I - G L_0) e_k - G L_1 e_{k-1};
+
+    with a Q-filter, :math:`u_{k+1} = Q(u_k + L_0 e_k + L_1 e_{k-1})` (``Q`` the ``(N nu, N nu)`` matrix of
+    ``op.lifted_q()``), the input map
+
+    .. math:: u_{k+1} = Q (I - L_0 G) u_k - Q L_1 G u_{k-1} + Q (L_0 + L_1)(r - d)
+
+    (Norrlöf and Gunnarsson, 2002): the criteria are those of :math:`Q(I - L_0 G)` (and :math:`-Q L_1 G`).
     """
+    owner = "lifted_criteria"
     G = np.asarray(G, dtype=float)
-    L0 = np.asarray(L0, dtype=float)
-    if G.shape[::-1] != L0.shape:
-        raise DimensionError(f"lifted_criteria: L0 must have shape {G.shape[::-1]}; got {L0.shape}")
-    n = G.shape[0]
-    M0 = np.eye(n) - G @ L0
-    M1 = None if L1 is None or not np.any(L1) else -G @ np.asarray(L1, dtype=float)
+    if G.ndim != 2:
+        raise DimensionError(f"{owner}: G must be a matrix; got shape {G.shape}")
+    L0 = _matrix(owner, "L0", L0, G.shape[::-1])
+    L1m = None if L1 is None else _matrix(owner, "L1", L1, G.shape[::-1])
+    if Q is None:
+        n = G.shape[0]
+        M0 = np.eye(n) - G @ L0
+        M1 = None if L1m is None or not np.any(L1m) else -G @ L1m
+    else:
+        n = G.shape[1]
+        Qm = _matrix(owner, "Q", Q, (n, n))
+        M0 = Qm @ (np.eye(n) - L0 @ G)
+        M1 = None if L1m is None or not np.any(L1m) else -Qm @ L1m @ G
     tri = not np.any(np.triu(M0, 1)) and (M1 is None or not np.any(np.triu(M1, 1)))
     if M1 is None:
         rho = float(np.max(np.abs(np.diag(M0)))) if tri else float(np.max(np.abs(np.linalg.eigvals(M0))))
@@ -338,7 +428,73 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None)
         asymptotic=rho < 1.0,
         monotone=norm < 1.0,
         method="triangular" if tri else "eig",
+        map="error" if Q is None else "input",
     )
+
+
+def q_floor(lifted, op, reference) -> np.ndarray:
+    r"""The limit error of a linear law with a Q-filter on a trial: the floor the error converges to.
+
+    The fixed point of :math:`u_{k+1} = Q(u_k + L e_k)`, :math:`L = L_0 + L_1`, :math:`e = r - d - G u`:
+
+    .. math:: u_\infty = \big(I - Q (I - L G)\big)^{-1} Q L (r - d), \qquad e_\infty = r - d - G u_\infty
+
+    (Norrlöf and Gunnarsson, 2002). With ``Q = 1`` (no ``q_filter``) and an invertible :math:`L G` the floor
+    is zero; with a low-pass ``Q`` it holds what ``Q`` removes from the inverse's input.
+
+    Parameters
+    ----------
+    lifted : LiftedSystem
+        The trial the law runs on (the true plant's, or the model's): its ``G`` and free response ``d``.
+    op : LearningOperator
+        A designed linear law (``tags().linear``) on a trial with the same ``N``, ``nu``, ``ny``.
+    reference : array_like ``(N, ny)`` or callable
+        :math:`r` on the output grid ``lifted.t_output`` (a callable is evaluated there).
+
+    Returns
+    -------
+    ndarray ``(N, ny)``
+        :math:`e_\infty`.
+
+    Raises
+    ------
+    CapabilityError
+        The law is not linear (no lifted matrices).
+    DimensionError
+        The law was designed on a trial of another size.
+    UnstableSystemError
+        The trial-to-trial map does not converge (spectral radius of :func:`lifted_criteria` >= 1): there
+        is no limit.
+    """
+    owner = "q_floor"
+    from .lifted import LiftedSystem
+
+    if not isinstance(lifted, LiftedSystem):
+        raise ArgumentTypeError(f"{owner}: lifted must be a LiftedSystem (workbench.lift); got {type(lifted).__name__}")
+    if not op.tags().linear:
+        raise CapabilityError(f"{owner}: {type(op).__name__} is not a linear law (tags().linear is False): its limit"
+                              " has no closed form; run the trials")
+    L0, L1 = op.lifted_matrices()
+    model = op.lifted_
+    if (model.N, model.nu, model.ny) != (lifted.N, lifted.nu, lifted.ny):
+        raise DimensionError(
+            f"{owner}: {type(op).__name__} was designed on the trial {model.name!r} (N={model.N}, nu={model.nu},"
+            f" ny={model.ny}); the trial {lifted.name!r} has N={lifted.N}, nu={lifted.nu}, ny={lifted.ny}")
+    ref = reference(lifted.t_output) if callable(reference) else reference
+    r = vec(as_trial_signal(owner, "reference", ref, lifted.N, lifted.ny))
+    Qm = op.lifted_q()
+    G = lifted.G
+    crit = lifted_criteria(G, L0, L1, Q=np.eye(G.shape[1]) if Qm is None else Qm)
+    if not crit.asymptotic:
+        raise UnstableSystemError(
+            f"{owner}: {type(op).__name__} on {lifted.name!r} does not converge (spectral radius of the input map"
+            f" {crit.spectral_radius:.6g} >= 1): the error has no limit")
+    L = L0 if L1 is None else L0 + L1
+    n = G.shape[1]
+    Qm = np.eye(n) if Qm is None else Qm
+    target = r - lifted.d
+    u_inf = np.linalg.solve(np.eye(n) - Qm @ (np.eye(n) - L @ G), Qm @ (L @ target))
+    return unvec(target - G @ u_inf, lifted.ny)
 
 
 # --------------------------------------------------------------------------- Kim and Bien

@@ -10,7 +10,10 @@ on random signals (the two computations share nothing: ``update`` filters in O(N
 builds the matrix), the causality tag with the matrix's upper triangle, and the learning criterion
 (``stability.learning_criterion``, SLICOT's H-infinity norm) with a brute-force numpy evaluation of
 :math:`\\max_\\omega |1 - H G|` from the plant's state-space matrices and the filter's polynomials
-(``tests/reference.py``).
+(``tests/reference.py``). The robustness filter (every law's ``q_filter``) is checked against ``F^T F`` built from
+scipy's Butterworth impulse response, and the update against ``Q (u + du)`` of the same law without Q; a law that
+measures on the plant (``tags().experiments > 0``) is given its trial's ``response`` as the experiment and must run
+it exactly that many times.
 
 Test trials: a stable minimum-phase SISO plant of relative degree one (N = 30), a single-input two-output
 joint (position, velocity; N = 30) for the Bezout laws, and a two-state nonlinear pendulum-like plant in
@@ -96,6 +99,7 @@ CASES: dict[str, dict[str, Any]] = {
     "OptimalBezoutOperator": {"params": {"n_grid": 128}, "trial": "simo"},
     "PseudoInverseOperator": {"params": {}, "trial": "simo"},
     "GaussNewtonILC": {"params": {"Q": 1.0, "R": 1e-4}, "trial": "nonlinear"},
+    "ModelFree": {"params": {"step": 0.1}},
 }
 
 KINDS = [kind for kind, _ in registry.all_operators()]
@@ -128,6 +132,14 @@ def signals(tr, seed: int = 0, scale: float = 1.0):
 
 def designed(kind: str) -> LearningOperator:
     return make(kind).design(trial_of(kind))
+
+
+def step(op: LearningOperator, u, e, history=None):
+    """``op.update``; a law that measures on the plant (``tags().experiments > 0``) gets one run of its own
+    trial's plant per call (``LiftedSystem.response``: from the trial's x0, on the paired grid)."""
+    if op.tags().experiments:
+        return op.update(u, e, history=history, experiment=op.lifted_.response)
+    return op.update(u, e, history=history)
 
 
 def same(a: Any, b: Any) -> bool:
@@ -226,7 +238,7 @@ def check_design_returns_self_and_output_shape(kind: str) -> None:
     tr = trial_of(kind)
     assert op.design(tr) is op and op.is_designed and op.lifted_ is tr and op.reference_ is None
     u, e, ep = signals(tr, scale=0.1)
-    out = op.update(u, e, history=[ep])
+    out = step(op, u, e, history=[ep])
     assert isinstance(out, np.ndarray) and out.shape == (tr.N, tr.nu) and np.all(np.isfinite(out))
     ref = np.ones((tr.N, tr.ny))
     assert op.design(tr, reference=ref) is op and np.array_equal(op.reference_, ref)
@@ -236,9 +248,9 @@ def check_deterministic_and_inputs_untouched(kind: str) -> None:
     op = designed(kind)
     u, e, ep = signals(trial_of(kind), seed=3, scale=0.1)
     copies = [a.copy() for a in (u, e, ep)]
-    first = op.update(u, e, history=[ep])
-    second = op.update(u, e, history=[ep])
-    again = op.clone().design(trial_of(kind)).update(u, e, history=[ep])
+    first = step(op, u, e, history=[ep])
+    second = step(op, u, e, history=[ep])
+    again = step(op.clone().design(trial_of(kind)), u, e, history=[ep])
     assert np.array_equal(first, second) and np.array_equal(first, again)
     for a, c in zip((u, e, ep), copies, strict=True):
         assert np.array_equal(a, c)
@@ -251,15 +263,15 @@ def check_bad_signals(kind: str) -> None:
     for bu, be in ((np.zeros((tr.N, tr.nu + 1)), e), (np.zeros((tr.N - 1, tr.nu)), e),
                    (u, np.zeros((tr.N, tr.ny + 1))), (u, np.zeros((tr.N + 1, tr.ny)))):
         with pytest.raises(DimensionError):
-            op.update(bu, be)
+            step(op, bu, be)
     for which in ("u", "e"):
         bu, be = u.copy(), e.copy()
         (bu if which == "u" else be)[tr.N // 2, 0] = np.nan
         with pytest.raises(NonFiniteError, match=which):
-            op.update(bu, be)
+            step(op, bu, be)
     if op.tags().two_trial:
         with pytest.raises(DimensionError, match="history"):
-            op.update(u, e, history=[np.zeros((tr.N - 1, tr.ny))])
+            step(op, u, e, history=[np.zeros((tr.N - 1, tr.ny))])
 
 
 def check_lifted_matrices_reproduce_update(kind: str) -> None:
@@ -274,7 +286,7 @@ def check_lifted_matrices_reproduce_update(kind: str) -> None:
     for seed in (5, 6):
         u, e, ep = signals(tr, seed=seed)
         want = vec(u) + L0 @ vec(e) + (L1 @ vec(ep) if L1 is not None else 0.0)
-        got = vec(op.update(u, e, history=[ep]))
+        got = vec(step(op, u, e, history=[ep]))
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.max(np.abs(want))))
 
 
@@ -321,12 +333,78 @@ def check_history(kind: str) -> None:
     """``two_trial`` -> e_(k-1) changes the update; every other law ignores it."""
     op = designed(kind)
     u, e, ep = signals(op.lifted_, seed=8, scale=0.1)
-    with_history = op.update(u, e, history=[ep])
-    without = op.update(u, e)
+    with_history = step(op, u, e, history=[ep])
+    without = step(op, u, e)
     if op.tags().two_trial:
         assert op.n_past == 2 and not np.allclose(with_history, without)
     else:
         assert op.n_past == 1 and np.array_equal(with_history, without)
+
+
+#: The Q-filter of the checks below: a Butterworth low-pass, zero-phase (non-causal), for every trial's period.
+Q_SPEC = {"cutoff": 3.0, "order": 2}
+
+
+def butterworth_forward_backward(N: int, dt: float) -> np.ndarray:
+    """F^T F with F the lower-triangular Toeplitz matrix of scipy's Butterworth impulse response (independent of
+    workbench.filters: scipy.signal.butter and lfilter on a unit impulse)."""
+    import scipy.linalg as sla
+    import scipy.signal as sig
+
+    b, a = sig.butter(Q_SPEC["order"], Q_SPEC["cutoff"], fs=1.0 / dt)
+    imp = np.zeros(N)
+    imp[0] = 1.0
+    F = sla.toeplitz(sig.lfilter(b, a, imp), np.zeros(N))
+    return F.T @ F
+
+
+def check_q_filter(kind: str) -> None:
+    """Every law takes ``q_filter`` (stored as given, kept by clone); after design ``lifted_q()`` is Q's matrix
+    (kron with I_nu) and the update is ``Q (u + du)`` with ``du`` the unfiltered law's increment."""
+    plain = designed(kind)
+    tr = plain.lifted_
+    assert plain.lifted_q() is None
+    spec = dict(Q_SPEC)
+    op = type(plain)(**{**params_of(kind), "q_filter": spec})
+    assert op.get_params()["q_filter"] is spec and same(op.clone().get_params()["q_filter"], spec)
+    op.design(tr)
+    assert not op.tags().causal  # a zero-phase Q reads later samples
+    Qm = np.kron(butterworth_forward_backward(tr.N, tr.dt), np.eye(tr.nu))
+    np.testing.assert_allclose(op.lifted_q(), Qm, rtol=0, atol=1e-12)
+    u, e, ep = signals(tr, seed=11, scale=0.1)
+    want = Qm @ vec(step(plain, u, e, history=[ep]))
+    got = vec(step(op, u, e, history=[ep]))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.max(np.abs(want))))
+    if plain.tags().linear:  # (L0, L1) stay the increment's
+        for a, b in zip(op.lifted_matrices(), plain.lifted_matrices(), strict=True):
+            assert (a is None and b is None) or np.allclose(a, b, rtol=0, atol=1e-12)
+    with pytest.raises(ArgumentTypeError, match="q_filter"):
+        type(plain)(**{**params_of(kind), "q_filter": "low-pass"})
+
+
+def check_experiments(kind: str) -> None:
+    """A law tagged ``experiments > 0`` refuses an update without ``experiment``, runs the plant exactly that many
+    times, and refuses an experiment with the wrong output; any other law never calls it."""
+    op = designed(kind)
+    tr = op.lifted_
+    u, e, ep = signals(tr, seed=12, scale=0.1)
+    runs = []
+
+    def experiment(v):
+        runs.append(v.copy())
+        return tr.response(v)
+
+    n = op.tags().experiments
+    if n == 0:
+        assert np.array_equal(op.update(u, e, history=[ep], experiment=experiment), op.update(u, e, history=[ep]))
+        assert runs == []
+        return
+    with pytest.raises(ArgumentError, match="experiment"):
+        op.update(u, e, history=[ep])
+    op.update(u, e, history=[ep], experiment=experiment)
+    assert len(runs) == n and all(r.shape == (tr.N, tr.nu) for r in runs)
+    with pytest.raises(DimensionError, match="experiment"):
+        op.update(u, e, experiment=lambda v: np.zeros((tr.N + 1, tr.ny)))
 
 
 CHECKS: list[Callable[[str], None]] = [
@@ -334,6 +412,7 @@ CHECKS: list[Callable[[str], None]] = [
     check_update_before_design_raises, check_design_refuses_the_wrong_trial,
     check_design_returns_self_and_output_shape, check_deterministic_and_inputs_untouched, check_bad_signals,
     check_lifted_matrices_reproduce_update, check_causal_tag, check_learning_filter_criterion, check_history,
+    check_q_filter, check_experiments,
 ]
 
 
@@ -349,7 +428,7 @@ def test_conformance(kind, check):
 def test_the_registry_holds_every_law_of_the_issue():
     expected = {"Arimoto", "PType", "DType", "PDType", "KimBien", "NormOptimal", "ModelInverse", "OptimalFilter",
                 "StableInverseLaw", "Filter", "PositionInverse", "BezoutOperator", "OptimalBezoutOperator",
-                "PseudoInverseOperator", "GaussNewtonILC"}
+                "PseudoInverseOperator", "GaussNewtonILC", "Gradient", "ModelFree"}
     assert expected <= set(KINDS)
 
 

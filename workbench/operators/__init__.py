@@ -18,6 +18,7 @@ _LAZY = {
     "PositionVelocityDesign": "bezout", "bezout_operator": "bezout", "optimal_bezout_operator": "bezout",
     "pseudo_inverse_operator": "bezout",
     "FilterOperator": "filter",
+    "Gradient": "gradient", "ModelFree": "gradient", "adjoint_experiment": "gradient",
     "GaussNewtonILC": "gauss_newton", "NonlinearTrial": "gauss_newton",
     "KimBien": "higher_order",
     "ModelInverse": "inverse", "StableInverseLaw": "inverse",
@@ -44,6 +45,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     )
     from .filter import FilterOperator
     from .gauss_newton import GaussNewtonILC, NonlinearTrial
+    from .gradient import Gradient, ModelFree, adjoint_experiment
     from .higher_order import KimBien
     from .inverse import ModelInverse, StableInverseLaw
     from .norm_optimal import NormOptimal
@@ -57,4 +59,5 @@ __all__ = [
     "BezoutOperator", "FilterOperator", "GaussNewtonILC", "NonlinearTrial", "OperatorTags", "OptimalBezoutOperator",
     "PositionInverse", "PseudoInverseOperator", "all_operators", "create", "operator_class", "parameters",
     "position_inverse_filter", "register",
+    "Gradient", "ModelFree", "adjoint_experiment",
 ]
