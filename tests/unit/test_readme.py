@@ -50,3 +50,62 @@ def test_readme_noilc_example_is_right():
     dense = np.max(np.abs(1 - Hz * Gz))
     assert dense <= fir.criterion_.value * (1 + 1e-9) + 1e-12
     assert fir.criterion_.value <= dense * 1.01 + 1e-9 and fir.criterion_.value < 0.9
+
+
+def _block(marker: str) -> str:
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    found = [b for b in blocks if marker in b]
+    assert len(found) == 1, f"one README python block holds {marker!r}"
+    return found[0]
+
+
+def test_readme_your_own_plant_is_right():
+    """"Your own plant": the P-type law with a zero-phase Q-filter, designed on the model loop, run on the
+    true loop, against an independent computation: the loops from python-control (feedback + c2d), Q as
+    F^T F from scipy's Butterworth, and the recursion u_(k+1) = Q(u_k + p e_k) in numpy."""
+    import control as ct
+    import scipy.signal as sig
+
+    ns: dict = {}
+    exec(compile(_block("two_mass("), "README.md", "exec"), ns)
+    history, law, fig, crit = ns["history"], ns["law"], ns["fig"], ns["crit"]
+    assert (history.plant, history.model) == ("load +50 %", "model")
+    assert law.q_filter_.zero_phase and not law.tags().causal  # forward-backward reads later samples
+    N, T, p = 1000, 1e-3, 0.5
+
+    def loop(Jl, Jm=4e-4, k=15.0, c=0.015, bm=2e-3, bl=1.5e-3):
+        A = [[0, 1, 0, 0], [-k / Jm, -(c + bm) / Jm, k / Jm, c / Jm], [0, 0, 0, 1], [k / Jl, c / Jl, -k / Jl, -(c + bl) / Jl]]
+        plant = ct.ss(A, [[0], [1 / Jm], [0], [0]], [[0, 0, 1, 0]], 0)
+        pid = ct.tf([0.4], [1]) + ct.tf([1.2], [1, 0]) + ct.tf([0.04, 0], [1e-3, 1])
+        return ct.c2d(ct.ss(ct.feedback(plant * pid, 1)), T, "zoh")
+
+    true = loop(1.5e-3)
+    h = np.array([(true.C @ np.linalg.matrix_power(true.A, m - 1) @ true.B)[0, 0] for m in range(1, N + 1)])
+    G = np.zeros((N, N))  # relative degree 1: G[i, l] = h_(i - l + 1)
+    for d in range(N):
+        G[np.arange(d, N), np.arange(N - d)] = h[d]
+    b, a = sig.butter(2, 20.0, fs=1 / T)
+    f = sig.lfilter(b, a, np.r_[1.0, np.zeros(N - 1)])
+    F = np.zeros((N, N))
+    for d in range(N):
+        F[np.arange(d, N), np.arange(N - d)] = f[d]
+    Q = F.T @ F  # zero-phase: forward, then backward over the trial
+    t = (np.arange(N) + 1) * T
+    r = 64 * t**3 * (1 - t) ** 3
+    u = np.zeros(N)
+    for k in range(history.n_trials):
+        e = r - G @ u
+        np.testing.assert_allclose(history.e[k, :, 0], e, rtol=0, atol=1e-9 * np.abs(r).max())
+        u = Q @ (u + p * e)
+    # the error converges to the floor of the Q-filter, not to zero: e_inf = r - G u_inf
+    u_inf = np.linalg.solve(np.eye(N) - Q @ (np.eye(N) - p * G), Q @ (p * r))
+    floor = np.linalg.norm(r - G @ u_inf)
+    assert floor > 1e-3 and abs(history.l2_error[-1] - floor) < 0.5 * floor
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), np.linalg.norm(history.e[:, :, 0], axis=1))
+    # the criterion figure: |F|^2 |1 - p z G(z)| on the true loop
+    line = crit.axes[0].get_lines()[1]
+    w = 2 * np.pi * line.get_xdata()
+    z = np.exp(1j * w * T)
+    Gz = np.asarray(true(z)).reshape(-1)
+    Fz = np.polyval(b[::-1], 1 / z) / np.polyval(a[::-1], 1 / z)  # F(z) = b(z^-1) / a(z^-1)
+    np.testing.assert_allclose(line.get_ydata(), np.abs(Fz) ** 2 * np.abs(1 - p * z * Gz), rtol=1e-6)
