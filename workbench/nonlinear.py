@@ -96,7 +96,17 @@ def _traced(owner: str, name: str, fn: Any, sizes: tuple[int, ...], n_out: int |
         ) from None
     if n_out is not None and out.numel() != n_out:
         raise DimensionError(f"{owner}: {name} must return {n_out} value(s); got {out.numel()}")
-    return ca.Function(name, syms, [out], list(labels), [name])
+    traced = ca.Function(name, syms, [out], list(labels), [name])
+    # math.sin(x) or float(x) on a casadi symbol gives NaN without an error: NaN at every point is that mistake
+    rng = np.random.default_rng(0)
+    values = [np.asarray(traced(*[rng.uniform(-1, 1, n) for n in sizes])).ravel() for _ in range(3)]
+    dead = np.all([~np.isfinite(v) for v in values], axis=0)
+    if np.any(dead):
+        raise ArgumentTypeError(
+            f"{owner}: {name} is not finite anywhere in its output(s) {np.flatnonzero(dead).tolist()} (at three random"
+            " points): math.* or float() on a casadi symbol gives NaN; write it with casadi operations (casadi.sin, ...)"
+        )
+    return traced
 
 
 def _output_matrix(h: ca.Function, nx: int) -> np.ndarray | None:
@@ -168,12 +178,10 @@ class NonlinearPlant:
             self.h: ca.Function = _traced(owner, "h", h, (self.nx,), None if ny is None else positive_int(owner, "ny", ny))
         else:
             C = as_real_array(owner, "h", h, ndim=2)
-            check_shape(owner, "h (the output matrix C)", C, (None if ny is None else ny, self.nx))
+            check_shape(owner, "h (the output matrix C)", C, (None if ny is None else positive_int(owner, "ny", ny), self.nx))
             x = ca.SX.sym("x", self.nx)
             self.h = ca.Function("h", [x], [ca.mtimes(ca.DM(C), x)], ["x"], ["h"])
-        self.ny = int(self.h.numel_out(0))
-        if ny is not None and positive_int(owner, "ny", ny) != self.ny:
-            raise DimensionError(f"{owner}: ny must match h's output; got ny={ny}, h returns {self.ny}")
+        self.ny = int(self.h.numel_out(0))  # checked against ny above, when given
         self.C: np.ndarray | None = _output_matrix(self.h, self.nx)
         self.x0 = np.zeros(self.nx) if x0 is None else _vector(owner, "x0", x0, self.nx)
         self.x0.setflags(write=False)
@@ -542,7 +550,7 @@ class NonlinearTrial:
         S = _symbols(self.step)
         xx, uu = S.sym("x", self.nx), S.sym("u", self.nu)
         xn = self.step(xx, uu)
-        jac = ca.Function("jac", [xx, uu], [ca.jacobian(xn, xx), ca.jacobian(xn, uu)])
+        jac = ca.Function("step_jacobian", [xx, uu], [ca.jacobian(xn, xx), ca.jacobian(xn, uu)])
         A, B = (np.asarray(m, dtype=float).reshape(self.nx, -1) for m in jac(xs, us))
         Ch = np.asarray(self._output_jacobian_at(ca.DM(xs)), dtype=float).reshape(self.ny, self.nx)
         plant = Plant.from_ss(A, B, Ch, np.zeros((self.ny, self.nu)), dt=self.dt,

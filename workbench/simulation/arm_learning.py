@@ -20,10 +20,12 @@ import numpy as np
 
 from ..exceptions import ChoiceError, DimensionError, WorkbenchError
 from ..filters import LearningFilter
+from ..nonlinear import NonlinearTrial
 from ..operators.base import LearningOperator
-from ..operators.gauss_newton import GaussNewtonILC, NonlinearTrial
+from ..operators.gauss_newton import GaussNewtonILC
 
-# GaussNewtonILC moved to workbench.operators.gauss_newton (a registered LearningOperator); re-exported here
+# GaussNewtonILC moved to workbench.operators.gauss_newton (a registered LearningOperator) and NonlinearTrial to
+# workbench.nonlinear (the user's own nonlinear plant, of which the arm is one instance); both re-exported here
 
 __all__ = [
     "ArmLearningHistory", "ArmTask", "GaussNewtonILC", "JointLaw", "NonlinearTrial", "circle_task", "learn_on_arm",
