@@ -23,12 +23,15 @@ NormOptimal           norm-optimal ILC: a convex programme per trial (cvxpy + cl
                       rate, output and linear constraints; closed form or banded solve without them
 ModelInverse          the lifted model inverse, regularised / constrained as a least-squares programme
 OptimalFilter         an FIR learning filter minimising Suzuki's criterion (an SOCP over a frequency grid)
+Gradient, ModelFree   gradient ILC u + step G^T e: G^T e from the model, or measured on the plant
+QFilterSpec           a robustness filter {cutoff, order, zero_phase}: every law's q_filter, u = Q(u + du)
 Bounds, InputBounds   elementwise bounds for the programmes (``convex``)
 
 Stability (``stability``)
 -------------------------
 learning_criterion    Suzuki et al.'s sup |1 - H G| < 1, exact (H-infinity) or on a grid
 lifted_criteria       spectral radius and induced norm of the lifted trial-to-trial map
+q_floor               the limit error of a law with a Q-filter (nonzero when Q != 1)
 kim_bien_conditions   Kim and Bien's ||I - Gamma C B|| < 1 and the two-trial recursion
 
 Running trials (``simulation``)
@@ -75,7 +78,8 @@ _LAZY = {
     "ClosedLoop": "loops", "PID": "loops",
     "LiftedSystem": "lifted", "lift": "lifted", "unvec": "lifted", "vec": "lifted",
     "NonlinearPlant": "nonlinear", "NonlinearTrial": "nonlinear",
-    "LearningFilter": "filters",
+    "LearningFilter": "filters", "QFilterSpec": "filters",
+    "Gradient": "operators", "ModelFree": "operators",
     # learning operators and their programmes
     "Arimoto": "operators", "DType": "operators", "KimBien": "operators", "LearningOperator": "operators",
     "ModelInverse": "operators", "NormOptimal": "operators", "OptimalFilter": "operators",
@@ -86,6 +90,7 @@ _LAZY = {
     "Bounds": "convex", "InputBounds": "convex", "KKTCertificate": "convex",
     # stability and trials
     "kim_bien_conditions": "stability", "learning_criterion": "stability", "lifted_criteria": "stability",
+    "q_floor": "stability",
     "History": "simulation", "run_trials": "simulation",
     # errors and warnings
     "DimensionError": "exceptions", "ImproperError": "exceptions", "InaccurateSolutionWarning": "exceptions",
@@ -113,7 +118,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         WorkbenchError,
         WorkbenchWarning,
     )
-    from .filters import LearningFilter
+    from .filters import LearningFilter, QFilterSpec
     from .lifted import LiftedSystem, lift, unvec, vec
     from .loops import PID, ClosedLoop
     from .nonlinear import NonlinearPlant, NonlinearTrial
@@ -122,8 +127,10 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         BezoutOperator,
         DType,
         FilterOperator,
+        Gradient,
         KimBien,
         LearningOperator,
+        ModelFree,
         ModelInverse,
         NormOptimal,
         OperatorTags,
@@ -138,11 +145,12 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     )
     from .plants import Plant, PlantZeros, as_plant
     from .simulation import History, run_trials
-    from .stability import kim_bien_conditions, learning_criterion, lifted_criteria
+    from .stability import kim_bien_conditions, learning_criterion, lifted_criteria, q_floor
 
 __all__ = [
     "NonlinearPlant", "NonlinearTrial",
     "ClosedLoop", "PID", "as_plant",
+    "Gradient", "ModelFree", "QFilterSpec", "q_floor",
     "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
     "PseudoInverseOperator", "all_operators", "register",
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
