@@ -427,9 +427,9 @@ def criterion_response(plants: Any, H: Any, q_filter: Any = None, w: Any = None,
     fig = _figure((6.0, 3.8))
     ax = fig.subplots()
     for i, (label, p) in enumerate(pairs):
-        value = response(p, Hf, w)
         if q_filter is not None:
-            value = value * np.abs(_q_response(owner, q_filter, w, dt))
+            _q_response(owner, q_filter, w, dt)  # refuses what is not a robustness filter, naming plots
+        value = response(p, Hf, w, q_filter=q_filter)
         ax.plot(w / (2 * np.pi), value, "-" if i == 0 else "--", lw=1.3, label=label)
     ax.axhline(1.0, color="k", lw=0.8, label="1")
     ax.set_xscale("log" if np.all(w > 0) else "linear")

@@ -15,6 +15,7 @@ from workbench.exceptions import ArgumentError, ArgumentTypeError, ChoiceError, 
 T = 0.01
 A_POLE, B_GAIN = 0.9, 0.1  # G(z) = b / (z - a): relative degree 1, G(1) = 1
 GAMMA = 5.0  # H(z) = gamma z: leads by one sample (the relative degree)
+HIST_GAIN = 2.0  # the P-type gain of the histories: it converges (a gain of 5 grows the input at the trial's end)
 
 
 def first_order(b=B_GAIN, a=A_POLE, name="model"):
@@ -31,8 +32,8 @@ def histories():
     ref = np.sin(np.pi * np.arange(1, 51) * T)[:, None]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        h_model = wb.run_trials(wb.lift(model, 50), wb.PType(gain=GAMMA), ref, 6)
-        h_true = wb.run_trials(wb.lift(true, 50), wb.PType(gain=GAMMA), ref, 6)
+        h_model = wb.run_trials(wb.lift(model, 50), wb.PType(gain=HIST_GAIN), ref, 6)
+        h_true = wb.run_trials(wb.lift(true, 50), wb.PType(gain=HIST_GAIN), ref, 6)
     return h_model, h_true
 
 
