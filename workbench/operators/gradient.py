@@ -49,7 +49,7 @@ from .registry import register
 
 __all__ = ["Gradient", "ModelFree", "adjoint_experiment"]
 
-#: Above this many lifted entries ``N * max(nu, ny)`` the induced norm of G is found by ARPACK (svds).
+#: Up to this many lifted rows or columns ``N * max(nu, ny)`` the induced norm of G is a dense SVD.
 _DENSE_NORM_LIMIT = 2000
 
 
@@ -66,10 +66,19 @@ def _step(owner: str, step: object, optional: bool) -> None:
 
 
 def induced_norm(lifted: LiftedSystem) -> float:
-    r""":math:`\|G\|_2` of a lifted trial: dense SVD for short trials, ARPACK on ``apply``/``apply_adjoint``
-    otherwise (no dense ``G``)."""
+    r""":math:`\|G\|_2` of a lifted trial, or for a long trial of a stable plant its bound :math:`\|G\|_\infty`.
+
+    Short trials (``N max(nu, ny) <= 2000``): the dense SVD. Long trials of a stable plant: the H-infinity
+    norm (SLICOT ``AB13DD`` through python-control), :math:`\|G_N\|_2 \le \|G\|_\infty` with equality as
+    :math:`N \to \infty` (a step below :math:`2/\|G\|_\infty^2` is then safe for every trial length). Long
+    trials of an unstable plant: ARPACK (``svds``) on ``apply``/``apply_adjoint``, no dense ``G``.
+    """
     if lifted.N * max(lifted.nu, lifted.ny) <= _DENSE_NORM_LIMIT:
         return float(np.linalg.norm(lifted.G, 2))
+    if lifted.plant.is_stable():
+        import control as ct
+
+        return float(ct.linfnorm(lifted.plant.to_control(), tol=1e-10)[0])
     import scipy.sparse.linalg as spla
 
     n_out, n_in = lifted.N * lifted.ny, lifted.N * lifted.nu
@@ -129,7 +138,8 @@ class Gradient(LearningOperator):
         return self.step_ * g
 
     def step_limit(self) -> float:
-        r"""The fixed-step bound :math:`2 / \|G\|_2^2` of monotone convergence on the model."""
+        r"""The fixed-step bound :math:`2 / \|G\|_2^2` of monotone convergence on the model (for a long trial of
+        a stable model :math:`2 / \|G\|_\infty^2`, slightly smaller: see :func:`induced_norm`)."""
         return 2.0 / induced_norm(self._check_designed("step_limit")) ** 2
 
     def lifted_matrices(self) -> tuple[np.ndarray, None]:
