@@ -477,3 +477,139 @@ def test_kim_bien_rho_not_below_one_and_degenerate_cases():
     wide = Plant.from_ss(KB_A, KB_B, np.eye(2))
     with pytest.raises(DimensionError):
         kim_bien_conditions(wide, 0.7, 0.0, 0.0, 0.0, 1.0)
+
+
+# ---------------------------------------------------------------------------- with a robustness filter Q
+Q_DT = 0.01
+Q_PLANT = Plant.from_tf([0.5, -0.15], np.polymul([1.0, -0.8], [1.0, -0.5]), Q_DT, name="Q plant")
+#: H = 0.25 z^3 (G(1) = 3.5): |1 - H G| < 1 at low frequency, > 1 at high frequency (where the low-pass Q helps)
+Q_H = LearningFilter.from_fir([0.25], lead=3, dt=Q_DT, name="H")
+
+
+def _butter(order: int, cutoff: float, dt: float):
+    import scipy.signal as sig
+
+    return sig.butter(order, cutoff, fs=1.0 / dt)
+
+
+def _q_filtered_reference(plant, H, b, a, zero_phase: bool):
+    """w -> |Q(e^{jwT})| |1 - H G| from raw polynomials (|B/A|^2 for a zero-phase Q), independent of workbench."""
+    base = criterion_function(plant, [([H.num[0]], [H.den[0]])])
+
+    def f(w):
+        z = np.exp(1j * w * plant.dt)
+        q = np.abs(np.polyval(b, z) / np.polyval(a, z))  # b, a have equal lengths: the same arrays in z
+        return base(w) * (q**2 if zero_phase else q)
+
+    return f
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+@pytest.mark.parametrize("method", ["exact", "grid"])
+def test_q_filtered_criterion_against_a_brute_force_grid(zero_phase, method):
+    spec = {"cutoff": 6.0, "order": 3, "zero_phase": zero_phase}
+    b, a = _butter(3, 6.0, Q_DT)
+    want, at = dense_sup(_q_filtered_reference(Q_PLANT, Q_H, b, a, zero_phase), 0.0, np.pi / Q_DT)
+    got = learning_criterion(Q_PLANT, Q_H, method=method, q_filter=spec)
+    assert got.q_filtered and got.method == method
+    assert got.value == pytest.approx(want, rel=1e-6)
+    plain = learning_criterion(Q_PLANT, Q_H, method=method)
+    assert plain.value > 1.0 > got.value  # the low-pass makes this design converge
+    # criterion_response is the same function
+    w = np.linspace(0, np.pi / Q_DT, 101)
+    np.testing.assert_allclose(criterion_response(Q_PLANT, Q_H, w, q_filter=spec),
+                               _q_filtered_reference(Q_PLANT, Q_H, b, a, zero_phase)(w), rtol=1e-10, atol=1e-13)
+
+
+def test_q_filter_as_a_python_control_transfer_function():
+    import control as ct
+
+    b, a = _butter(2, 10.0, Q_DT)
+    Q = ct.tf(b, a, Q_DT)
+    want, _ = dense_sup(_q_filtered_reference(Q_PLANT, Q_H, b, a, zero_phase=False), 0.0, np.pi / Q_DT)
+    assert learning_criterion(Q_PLANT, Q_H, q_filter=Q).value == pytest.approx(want, rel=1e-6)
+    with pytest.raises(TimeDomainError, match="dt"):
+        learning_criterion(Q_PLANT, Q_H, q_filter=ct.tf(b, a, 2 * Q_DT))
+
+
+def test_q_filtered_criterion_of_a_square_mimo_plant_is_the_input_map():
+    P = Plant.from_ss(np.diag([0.6, 0.3]), [[1.0, 0.2], [0.0, 1.0]], np.eye(2), dt=Q_DT)
+    rows = [LearningFilter.from_fir([[0.9, 0.0], [0.0, 0.0]], lead=1, dt=Q_DT),
+            LearningFilter.from_fir([[-0.2, 0.0], [0.8, 0.0]], lead=1, dt=Q_DT)]
+    spec = {"cutoff": 8.0, "order": 2}
+    b, a = _butter(2, 8.0, Q_DT)
+
+    def f(w):
+        z = np.exp(1j * w * Q_DT)
+        out = []
+        for zk in z:
+            G = np.linalg.solve(zk * np.eye(2) - np.diag([0.6, 0.3]), [[1.0, 0.2], [0.0, 1.0]])
+            Hm = np.array([[0.9 * zk, 0.0], [-0.2 * zk, 0.8 * zk]])
+            q = abs(np.polyval(b, zk) / np.polyval(a, zk)) ** 2
+            out.append(q * np.linalg.svd(np.eye(2) - Hm @ G, compute_uv=False)[0])
+        return np.array(out)
+
+    want, _ = dense_sup(f, 0.0, np.pi / Q_DT, n=4001)
+    got = learning_criterion(P, rows, q_filter=spec)
+    assert got.form == "mimo" and got.value == pytest.approx(want, rel=1e-6)
+
+
+def test_lifted_criteria_with_q_against_numpy_on_the_explicit_input_map():
+    N = 25
+    rng = np.random.default_rng(4)
+    G = lifted_plant(Q_PLANT.A, Q_PLANT.B, Q_PLANT.C, N, 1)
+    L0 = 0.8 * np.eye(N) + 0.3 * np.eye(N, k=1)
+    Q = 0.5 * np.eye(N) + 0.25 * np.eye(N, k=1) + 0.25 * np.eye(N, k=-1)
+    M = Q @ (np.eye(N) - L0 @ G)
+    c = lifted_criteria(G, L0, Q=Q)
+    assert c.map == "input" and c.method == "eig"
+    assert c.spectral_radius == pytest.approx(np.max(np.abs(np.linalg.eigvals(M))), rel=1e-10)
+    assert c.induced_norm == pytest.approx(np.linalg.svd(M, compute_uv=False)[0], rel=1e-12)
+    # two trials: the companion [[Q (I - L0 G), -Q L1 G], [I, 0]]
+    L1 = 0.1 * rng.standard_normal((N, N))
+    M1 = -Q @ L1 @ G
+    comp = np.block([[M, M1], [np.eye(N), np.zeros((N, N))]])
+    c2 = lifted_criteria(G, L0, L1, Q=Q)
+    assert c2.spectral_radius == pytest.approx(np.max(np.abs(np.linalg.eigvals(comp))), rel=1e-10)
+    assert c2.induced_norm == pytest.approx(np.linalg.norm(M, 2) + np.linalg.norm(M1, 2), rel=1e-12)
+    # a causal Q and a causal L0: lower triangular, eigenvalues from the diagonal
+    Qc = 0.6 * np.eye(N) + 0.4 * np.eye(N, k=-1)
+    L0c = 0.9 * np.eye(N)
+    ct_ = lifted_criteria(G, L0c, Q=Qc)
+    assert ct_.method == "triangular"
+    assert ct_.spectral_radius == pytest.approx(abs(0.6 * (1 - 0.9 * G[0, 0])), rel=1e-12)
+    with pytest.raises(DimensionError, match="Q"):
+        lifted_criteria(G, L0, Q=np.eye(N + 1))
+
+
+def test_q_floor_is_the_limit_of_500_trials():
+    from workbench import q_floor
+
+    N = 60
+    tr = lift(Q_PLANT, N)
+    r = np.sin(np.linspace(0, 2 * np.pi, N))[:, None] + 0.5
+    op = PType(gain=0.6, q_filter={"cutoff": 5.0, "order": 2}).design(tr)
+    floor = q_floor(tr, op, r)
+    u = np.zeros((N, 1))
+    for _ in range(500):
+        u = op.update(u, r - tr.response(u))
+    e500 = r - tr.response(u)
+    np.testing.assert_allclose(e500, floor, rtol=0, atol=1e-9)
+    assert np.abs(floor).max() > 1e-2  # Q != 1: a nonzero floor
+    # on another plant (model vs true) and without Q (floor zero: L G invertible)
+    true = lift(Plant.from_tf([0.6, -0.18], np.polymul([1.0, -0.82], [1.0, -0.5]), Q_DT), N)
+    np.testing.assert_allclose(q_floor(true, PType(gain=0.6).design(tr), r), 0.0, atol=1e-9)
+
+
+def test_q_floor_refuses_diverging_and_nonlinear_laws_and_other_sizes():
+    from workbench import Gradient, q_floor
+    from workbench.exceptions import CapabilityError
+
+    tr = lift(Q_PLANT, 30)
+    r = np.ones((30, 1))
+    with pytest.raises(UnstableSystemError, match="does not converge"):
+        q_floor(tr, PType(gain=5.0).design(tr), r)  # |1 - 5 h_1| = 1.5
+    with pytest.raises(CapabilityError, match="not a linear law"):
+        q_floor(tr, Gradient().design(tr), r)
+    with pytest.raises(DimensionError, match="designed on the trial"):
+        q_floor(lift(Q_PLANT, 31), PType(gain=0.5).design(tr), np.ones((31, 1)))
