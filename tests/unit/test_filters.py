@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 import scipy.signal as sig
 from hypothesis import given
 from hypothesis import strategies as st
 
-from workbench import DimensionError, LearningFilter, NonFiniteError, Plant, lift, vec
-from workbench.exceptions import ArgumentTypeError, OutOfRangeError
+from workbench import DimensionError, LearningFilter, NonFiniteError, Plant, TimeDomainError, lift, vec
+from workbench.exceptions import ArgumentError, ArgumentTypeError, CapabilityError, OutOfRangeError
 
 DT = 0.01
 W = np.linspace(0.1, 0.99 * np.pi / DT, 31)
@@ -403,3 +404,116 @@ class TestLifted:
         N = 20
         Gl = lift(G, N).G
         np.testing.assert_allclose(F.lifted(N, shift=1) @ Gl, np.eye(N), rtol=0, atol=1e-10)
+
+
+# ---------------------------------------------------------------------------- Q-filters and python-control
+class TestQFilter:
+    def _butter(self, order, cutoff, dt=DT):
+        return sig.butter(order, cutoff, fs=1.0 / dt)
+
+    def test_causal_spec_is_scipys_butterworth(self):
+        from workbench.filters import q_filter
+
+        Q = q_filter({"cutoff": 7.0, "order": 3, "zero_phase": False}, DT)
+        b, a = self._butter(3, 7.0)
+        N = 40
+        x = np.random.default_rng(0).standard_normal((N, 1))
+        np.testing.assert_allclose(Q.apply(x)[:, 0], sig.lfilter(b, a, x[:, 0]), rtol=0, atol=1e-13)
+        assert Q.is_causal and not Q.zero_phase
+        # the -3 dB point is the cutoff
+        assert abs(Q.frequency_response([2 * np.pi * 7.0])[0, 0, 0]) == pytest.approx(2**-0.5, rel=1e-9)
+
+    def test_zero_phase_is_forward_backward_and_FtF(self):
+        from workbench.filters import q_filter
+
+        Q = q_filter({"cutoff": 7.0, "order": 3}, DT)  # zero_phase defaults to True
+        b, a = self._butter(3, 7.0)
+        N = 50
+        x = np.random.default_rng(1).standard_normal((N, 1))
+        want = sig.lfilter(b, a, sig.lfilter(b, a, x[:, 0])[::-1])[::-1]  # forward, then backward, from rest
+        np.testing.assert_allclose(Q.apply(x)[:, 0], want, rtol=0, atol=1e-13)
+        imp = np.zeros(N)
+        imp[0] = 1.0
+        F = sla.toeplitz(sig.lfilter(b, a, imp), np.zeros(N))
+        np.testing.assert_allclose(Q.lifted(N), F.T @ F, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(Q.lifted(N) @ x[:, 0], Q.apply(x)[:, 0], rtol=0, atol=1e-13)
+        assert not Q.is_causal
+        # |F|^2 on the unit circle: real, 1 at DC, 1/2 at the cutoff
+        r = Q.frequency_response([0.0, 2 * np.pi * 7.0])[:, 0, 0]
+        np.testing.assert_allclose(r, [1.0, 0.5], rtol=1e-9, atol=1e-12)
+        with pytest.raises(ArgumentError, match="zero-phase"):
+            Q.lifted(N, shift=1)
+
+    def test_filters_and_control_systems_pass_through(self):
+        import control as ct
+
+        from workbench.filters import q_filter
+
+        f = LearningFilter.from_fir([0.25, 0.5, 0.25], lead=1, dt=DT)
+        assert q_filter(f, DT) is f
+        b, a = self._butter(2, 5.0)
+        g = q_filter(ct.tf(b, a, DT), DT)
+        np.testing.assert_allclose(g.num[0], b, rtol=1e-12)
+        with pytest.raises(TimeDomainError, match="dt"):
+            q_filter(f, 2 * DT)
+
+    @pytest.mark.parametrize("spec, err, match", [
+        ({"cutoff": 5.0}, ArgumentError, "order"),
+        ({"cutoff": 5.0, "order": 2, "zerophase": True}, ArgumentError, "unknown key"),
+        ({"cutoff": 50.0, "order": 2}, OutOfRangeError, "Nyquist"),
+        ({"cutoff": -1.0, "order": 2}, OutOfRangeError, "cutoff"),
+        ({"cutoff": "5 Hz", "order": 2}, ArgumentTypeError, "cutoff"),
+        ({"cutoff": 5.0, "order": 0}, OutOfRangeError, "order"),
+        ({"cutoff": 5.0, "order": 2.5}, ArgumentTypeError, "order"),
+        ({"cutoff": 5.0, "order": 2, "zero_phase": "yes"}, ArgumentTypeError, "zero_phase"),
+    ])
+    def test_bad_specs_name_the_key(self, spec, err, match):
+        from workbench.filters import q_filter
+
+        with pytest.raises(err, match=match):
+            q_filter(spec, DT)
+
+    def test_bad_filters(self):
+        from workbench.filters import q_filter
+
+        with pytest.raises(DimensionError, match="one-channel"):
+            q_filter(LearningFilter.from_fir([[1.0], [0.5]], lead=0, dt=DT), DT)
+        with pytest.raises(ArgumentTypeError, match="q_filter must be"):
+            q_filter([1.0, 0.5], DT)
+        with pytest.raises(DimensionError, match="zero-phase filter has one channel"):
+            LearningFilter((np.ones(1), np.ones(1)), (np.ones(1), np.ones(1)), DT, zero_phase=True)
+
+
+class TestControlInterop:
+    def test_round_trip_and_responses_match_python_control(self):
+        import control as ct
+
+        for f in (_suzuki(), LearningFilter.from_fir([0.5, 0.2, -0.1], lead=2, dt=DT),
+                  LearningFilter.from_fir([[1.0, -0.5], [0.2, 0.1]], lead=1, dt=DT)):
+            sys = f.to_control()
+            assert isinstance(sys, ct.TransferFunction) and sys.dt == DT and sys.ninputs == f.channels
+            z = np.exp(1j * W * DT)
+            want = np.stack([[sys[0, j](zk) for j in range(f.channels)] for zk in z])  # python-control's own
+            np.testing.assert_allclose(f.frequency_response(W)[:, 0, :], want, rtol=1e-10)
+            back = LearningFilter.from_control(sys)
+            np.testing.assert_allclose(back.frequency_response(W), f.frequency_response(W), rtol=1e-12)
+            assert back.leads == f.leads
+
+    def test_from_state_space_and_refusals(self):
+        import control as ct
+
+        ss = ct.ss([[0.5]], [[1.0]], [[2.0]], [[1.0]], DT)  # (z + 1.5) / (z - 0.5)
+        f = LearningFilter.from_control(ss)
+        np.testing.assert_allclose(f.evaluate([2.0])[0, 0, 0], 3.5 / 1.5, rtol=1e-12)
+        with pytest.raises(TimeDomainError, match="continuous"):
+            LearningFilter.from_control(ct.tf([1.0], [1.0, 1.0]))
+        with pytest.raises(TimeDomainError, match="unspecified"):
+            LearningFilter.from_control(ct.tf([1.0], [1.0, 0.5], True))
+        with pytest.raises(DimensionError, match="one output"):
+            LearningFilter.from_control(ct.tf([[[1.0]], [[1.0]]], [[[1.0, 0.5]], [[1.0, 0.5]]], DT))
+        with pytest.raises(ArgumentTypeError, match="TransferFunction"):
+            LearningFilter.from_control([1.0, 0.5])
+        from workbench.filters import q_filter
+
+        with pytest.raises(CapabilityError, match="zero-phase"):
+            q_filter({"cutoff": 5.0, "order": 2}, DT).to_control()
