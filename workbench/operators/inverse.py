@@ -102,14 +102,15 @@ class ModelInverse(LearningOperator):
         output, or square MIMO), ``rho > 0`` the least-squares programme.
     gain : float
         Learning gain :math:`\gamma` of the unconstrained law (``0 < gain``).
-    q_filter : LearningFilter, optional
-        A one-channel (usually zero-phase, e.g. a symmetric FIR) filter applied to every input
-        channel of :math:`u_k + \Delta u`.
     bounds, rate_bounds, output_bounds : optional
-        Constraints, as for :class:`NormOptimal` (then ``gain`` must be 1).
+        Constraints, as for :class:`NormOptimal` (then ``gain`` must be 1, and no ``q_filter``).
     condition_limit : float
         Warn (``InaccurateSolutionWarning``) when the condition number of :math:`\hat G` exceeds it
         (exact inverse only; ``rho > 0`` regularises it).
+    q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
+        :math:`Q_f`, a one-channel (usually zero-phase) filter applied to every input channel of
+        :math:`u_k + \Delta u` by the update template, as for every law; ``lifted_matrices`` stay the
+        increment's and ``lifted_q()`` is its matrix.
 
     Attributes set by ``design``
     ----------------------------
