@@ -36,7 +36,7 @@ __all__ = [
     "ChoiceError",
     "ClusterError", "ConjugatePairError", "CoprimenessError", "DimensionError", "DistributedMissingError",
     "GainError", "IdentificationError", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
-    "InversionError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
+    "InputGrowthWarning", "InversionError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
     "ProblemError", "SchedulerAddressError", "SchedulerUnreachableError", "SolverFailure", "TimeDomainError",
     "UnknownKindError", "UnreachableError", "UnstableSystemError", "WorkbenchError", "WorkbenchWarning",
 ]
@@ -197,3 +197,9 @@ class LearningDivergenceWarning(WorkbenchWarning):
 
 class InaccurateSolutionWarning(WorkbenchWarning):
     """A solver returned a solution it flags as inaccurate, or a result is ill-conditioned."""
+
+
+class InputGrowthWarning(WorkbenchWarning):
+    """The learned input grows at the end of the trial (the rule is
+    :func:`workbench.simulation.trials.input_growth`): typically a non-causal filter feeding on the last
+    samples, or a transient that travels to the end of the trial and grows there from trial to trial."""

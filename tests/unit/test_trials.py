@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -11,14 +12,19 @@ import scipy.signal as sig
 from tests.reference import lifted_plant
 from workbench import (
     Arimoto,
+    DimensionError,
     KimBien,
     LearningDivergenceWarning,
-    NotDesignedError,
+    NormOptimal,
     Plant,
     PType,
+    TimeDomainError,
     lift,
     run_trials,
 )
+from workbench.exceptions import ArgumentTypeError, InputGrowthWarning
+from workbench.operators.gradient import ModelFree
+from workbench.simulation.trials import GROWTH_FACTOR, input_growth
 from workbench.signals import HeldNoise, WhiteNoise, polynomial
 
 T = 0.001
@@ -29,6 +35,11 @@ CB = float((KB.C @ KB.B)[0, 0])
 # a first-order plant with fast decay: P-type learning converges monotonically for |1 - g b| < 1 - ...
 FO_A, FO_B, FO_DT = 0.2, 0.5, 0.01
 FO = Plant.from_tf([FO_B], [1.0, -FO_A], FO_DT)
+
+
+# KB_GROWS: the P-type gains ~1/CB on the Kim-Bien plant (CB ~ T) make I - G L0 (nearly) nilpotent, but the
+# transient on the way grows the input by orders of magnitude at the trial's end: a true InputGrowthWarning,
+# ignored in the tests of other things (the warning is tested at the end of this file).
 
 
 def ref_kb(plant: Plant = KB, n: int = N) -> np.ndarray:
@@ -59,7 +70,9 @@ def test_history_shapes_and_bookkeeping(plant):
     K = 4
     op = PType(0.5 / CB) if plant.ny == 1 else Arimoto(p=[[5.0, 0.3 / CB]], d=[[0.0, 0.0]])
     ref = ref_kb(plant)
-    h = run_trials(plant, op, ref, K)
+    with warnings.catch_warnings():  # the gain 0.5 / CB (CB ~ T) grows a real transient at the trial's end
+        warnings.simplefilter("ignore", InputGrowthWarning)
+        h = run_trials(plant, op, ref, K)
     nu, ny = plant.nu, plant.ny
     assert h.n_trials == K and h.diverged_at is None
     assert h.u.shape == (K, N, nu)
@@ -80,6 +93,7 @@ def test_history_shapes_and_bookkeeping(plant):
     np.testing.assert_allclose(h.iae, iae, rtol=1e-12)
 
 
+@pytest.mark.filterwarnings("ignore::workbench.exceptions.InputGrowthWarning")  # real transients at the end (KB_GROWS)
 def test_reference_callable_with_a_lifted_system_and_u0():
     lifted = lift(KB, N)
     u0 = np.full((N, 1), 0.3)
@@ -90,15 +104,10 @@ def test_reference_callable_with_a_lifted_system_and_u0():
         run_trials(KB, PType(1.0), polynomial([1.0, 0.0]), 2)  # with a Plant the length is unknown
 
 
-def test_operator_designed_for_another_trial_is_refused():
-    op = PType(1.0).design(lift(KB, N + 10))
-    with pytest.raises(NotDesignedError, match="another trial"):
-        run_trials(KB, op, ref_kb(), 2)
-
-
 # --------------------------------------------------------------------------- against scipy
 
 
+@pytest.mark.filterwarnings("ignore::workbench.exceptions.InputGrowthWarning")  # real transients at the end (KB_GROWS)
 @pytest.mark.parametrize("plant", [KB, KB_SIMO, FO], ids=["kim-bien", "simo", "first-order"])
 def test_recorded_output_equals_dlsim_of_applied_input(plant):
     n = 120
@@ -115,6 +124,7 @@ def test_recorded_output_equals_dlsim_of_applied_input(plant):
 R2 = Plant.from_tf([1.0], [1.0, -1.1, 0.3], 0.01)  # relative degree 2
 
 
+@pytest.mark.filterwarnings("ignore::workbench.exceptions.InputGrowthWarning")  # real transients at the end (KB_GROWS)
 @pytest.mark.parametrize(("plant", "x0"), [(KB, [0.2, -0.5]), (R2, [0.1, 0.3])], ids=["r=1", "r=2"])
 @pytest.mark.parametrize("n", [100, 4100], ids=["dense", "long"])
 def test_nonzero_initial_state_and_state_disturbance_match_dlsim(plant, x0, n):
@@ -130,6 +140,7 @@ def test_nonzero_initial_state_and_state_disturbance_match_dlsim(plant, x0, n):
         np.testing.assert_allclose(h.y[k], y, rtol=1e-9, atol=1e-12 * max(1.0, np.max(np.abs(y))))
 
 
+@pytest.mark.filterwarnings("ignore::workbench.exceptions.InputGrowthWarning")  # real transients at the end (KB_GROWS)
 @pytest.mark.parametrize(("plant", "n", "trials"), [(FO, 60, 12), (KB, N, 4)],
                          ids=["first-order", "kim-bien"])
 def test_p_type_with_gain_one_over_cb_follows_the_lifted_error_map(plant, n, trials):
@@ -158,6 +169,7 @@ def test_p_type_with_gain_one_over_cb_follows_the_lifted_error_map(plant, n, tri
         assert np.all(np.diff(h.l2_error) < 0)
 
 
+@pytest.mark.filterwarnings("ignore::workbench.exceptions.InputGrowthWarning")  # real transients at the end (KB_GROWS)
 def test_kim_bien_in_the_loop_uses_the_previous_measured_error():
     n = 80
     lifted = lift(KB, n)
@@ -269,3 +281,151 @@ def test_convergent_gain_does_not_warn():
     h = run_trials(FO, PType(0.8 / FO_B), np.ones((50, 1)), 60)
     assert h.diverged_at is None and h.n_trials == 60
     assert h.sup_error[-1] < 1e-8 * h.sup_error[0]
+
+
+# --------------------------------------------------------------------------- model and true plant
+FO_MODEL = Plant.from_tf([FO_B], [1.0, -FO_A], FO_DT, name="model")
+FO_TRUE_B = 1.5 * FO_B  # the true plant's gain is 50 % above the model's
+FO_TRUE = Plant.from_tf([FO_TRUE_B], [1.0, -FO_A], FO_DT, name="true first order")
+NM = 40
+
+
+def _fo_ref(n: int = NM) -> np.ndarray:
+    return np.ones((n, 1))
+
+
+def test_a_law_designed_on_the_model_runs_on_the_true_plant():
+    """e_{k+1} = (I - g G_true) e_k with G_true built from the true plant's Markov parameters, not the model's."""
+    g = 0.8 / FO_B
+    op = PType(g).design(lift(FO_MODEL, NM), _fo_ref())
+    h = run_trials(FO_TRUE, op, _fo_ref(), 6)  # a Plant: lifted over the reference's length
+    assert (h.plant, h.model, h.on_model) == ("true first order", "model", False)
+    G_true = lifted_plant(FO_TRUE.A, FO_TRUE.B, FO_TRUE.C, NM, r=1)
+    G_model = lifted_plant(FO_MODEL.A, FO_MODEL.B, FO_MODEL.C, NM, r=1)
+    M_true, M_model = np.eye(NM) - g * G_true, np.eye(NM) - g * G_model
+    for k in range(5):
+        np.testing.assert_allclose(h.e[k + 1, :, 0], M_true @ h.e[k, :, 0], rtol=0, atol=1e-12)
+    assert np.max(np.abs(h.e[1, :, 0] - M_model @ h.e[0, :, 0])) > 0.1  # the model's map would be another history
+    # the first sample contracts by the diagonal 1 - g b_true = 1 - 0.8 * 1.5 = -0.2 per trial
+    np.testing.assert_allclose(h.e[1:, 0, 0] / h.e[:-1, 0, 0], 1 - g * FO_TRUE_B, rtol=1e-12)
+    on_model = run_trials(lift(FO_MODEL, NM), PType(g), _fo_ref(), 2)
+    assert on_model.on_model and on_model.plant == on_model.model == "model"
+
+
+def test_run_trials_with_two_arguments_uses_the_designed_reference_and_ten_trials():
+    ref = _fo_ref() * 0.3
+    op = PType(0.5 / FO_B).design(lift(FO_MODEL, NM), ref)
+    h = run_trials(lift(FO_TRUE, NM), op)
+    assert h.n_trials == 10
+    np.testing.assert_array_equal(h.reference, ref)
+    np.testing.assert_allclose(h.e[0], ref, rtol=0, atol=0)  # u_0 = 0, x0 = 0: the first error is the reference
+    with pytest.raises(ValueError, match="give the reference"):
+        run_trials(lift(FO_TRUE, NM), PType(1.0).design(lift(FO_MODEL, NM)))
+
+
+def test_a_python_control_true_plant_gives_the_same_history():
+    import control as ct
+
+    op = PType(0.8 / FO_B).design(lift(FO_MODEL, NM), _fo_ref())
+    h_wb = run_trials(FO_TRUE, op, _fo_ref(), 4)
+    h_ct = run_trials(ct.tf([FO_TRUE_B], [1.0, -FO_A], FO_DT), op, _fo_ref(), 4)
+    np.testing.assert_allclose(h_ct.e, h_wb.e, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(h_ct.u, h_wb.u, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("true, error, words", [
+    (lift(FO_TRUE, NM + 1), DimensionError, r"N = 40 on the model, 41 on the plant"),
+    (lift(Plant.from_tf([FO_TRUE_B], [1.0, -FO_A, 0.0], FO_DT, name="delayed"), NM), DimensionError,
+     r"r = 1 on the model, 2 on the plant"),
+    (lift(Plant.from_ss(FO.A, FO.B, np.vstack([FO.C, FO.C]), dt=FO_DT, name="two outputs"), NM), DimensionError,
+     r"ny = 1 on the model, 2 on the plant"),
+    (lift(Plant.from_tf([FO_TRUE_B], [1.0, -FO_A], 2 * FO_DT, name="slow"), NM), TimeDomainError,
+     r"dt = 0.01 s and cannot run on .* dt = 0.02 s"),
+], ids=["N", "relative-degree", "outputs", "period"])
+def test_a_trial_of_another_shape_or_period_is_refused_naming_both(true, error, words):
+    op = PType(1.0).design(lift(FO_MODEL, NM))
+    with pytest.raises(error, match=words) as exc:
+        run_trials(true, op, np.ones((true.N, true.ny)), 2)
+    assert "'model'" in str(exc.value) and repr(true.plant.name) in str(exc.value)
+
+
+class DlsimTrial:
+    """The trial protocol on its own simulator: a sampled plant run by scipy.signal.dlsim (not the lifted G)."""
+
+    def __init__(self, plant: Plant, n: int, name: str):
+        self.plant_, self.N, self.name = plant, n, name
+        self.nu, self.ny, self.r, self.dt = plant.nu, plant.ny, plant.relative_degree, plant.dt
+        self.x0 = np.zeros(plant.nx)
+        self.t_output = (np.arange(n) + self.r) * plant.dt
+
+    def response(self, u, w=None):
+        assert w is None
+        return dlsim_paired(self.plant_, np.asarray(u), self.r)
+
+
+def test_any_trial_object_of_the_protocol_runs():
+    op = NormOptimal(Q=1.0, R=1e-3).design(lift(FO_MODEL, NM), _fo_ref())
+    h = run_trials(DlsimTrial(FO_TRUE, NM, "dlsim true plant"), op, _fo_ref(), 5)
+    ref_h = run_trials(lift(FO_TRUE, NM), NormOptimal(Q=1.0, R=1e-3).design(lift(FO_MODEL, NM), _fo_ref()),
+                       _fo_ref(), 5)
+    assert h.plant == "dlsim true plant" and h.model == "model"
+    np.testing.assert_allclose(h.e, ref_h.e, rtol=0, atol=1e-10)
+    with pytest.raises(ArgumentTypeError, match=r"got dict without N, nu, ny, r, dt, t_output, x0, response"):
+        run_trials({}, PType(1.0), _fo_ref(), 2)
+
+
+def test_max_input_and_plant_runs_per_trial():
+    h = run_trials(FO_TRUE, PType(0.8 / FO_B).design(lift(FO_MODEL, NM)), _fo_ref(), 5)
+    np.testing.assert_array_equal(h.max_input, [np.max(np.abs(h.u[k])) for k in range(5)])
+    assert h.max_input[0] == 0.0 and h.plant_runs.tolist() == [1] * 5
+
+
+def test_model_free_measures_the_true_plants_adjoint_and_counts_its_runs():
+    """ModelFree's update is u + step G_true^T e (measured on the true plant: 1 extra run per trial)."""
+    step = 0.5
+    op = ModelFree(step).design(lift(FO_MODEL, NM), _fo_ref())
+    h = run_trials(FO_TRUE, op, _fo_ref(), 4)
+    assert h.plant_runs.tolist() == [1 + op.tags().experiments] * 4 == [2] * 4
+    G_true = lifted_plant(FO_TRUE.A, FO_TRUE.B, FO_TRUE.C, NM, r=1)
+    for k in range(3):
+        np.testing.assert_allclose(h.u[k + 1, :, 0], h.u[k, :, 0] + step * G_true.T @ h.e[k, :, 0], rtol=0, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- input growth
+SERVO = Plant.from_tf([20.0], [1.0, 12.0, 20.0]).discretize(0.01)  # the example_servo plant at 10 ms
+T_SERVO = (np.arange(200) + 1) * 0.01
+
+
+def test_input_growing_at_the_trials_end_warns():
+    """P-type with gain 50 on the servo: |1 - 50 z G| peaks at 49, a transient runs to the trial's end and grows."""
+    ref = (0.5 * T_SERVO - 0.25 * T_SERVO**2)[:, None]
+    with pytest.warns(InputGrowthWarning, match=r"sample 200 of 200 \(the last 10\)") as rec:
+        h = run_trials(SERVO, PType(50.0), ref, 8)
+    peak = np.abs(h.u[-1, :, 0])
+    assert np.argmax(peak) >= 190 and peak.max() > GROWTH_FACTOR * np.max(np.abs(h.u[1]))  # the rule, by hand
+    assert h.input_growth == str(rec[0].message).split(": ", 1)[1]
+
+
+def test_a_slowly_learned_input_with_its_peak_at_the_end_does_not_warn():
+    """P-type with gain 0.5 on y_d = t^2: the peak of u is at the trial's end and grows, but less than 10x."""
+    ref = (T_SERVO**2)[:, None]
+    h = run_trials(SERVO, PType(0.5), ref, 10)  # an InputGrowthWarning would be an error here
+    assert np.argmax(np.abs(h.u[-1, :, 0])) >= 190
+    assert 1.5 * h.max_input[1] < h.max_input[-1] < GROWTH_FACTOR * h.max_input[1]
+    assert h.input_growth is None
+
+
+def test_input_growth_rule_on_constructed_inputs():
+    K, n = 3, 100
+    u = np.ones((K, n, 1))
+    u[0] = 0.0  # the first trial applies zero: the growth is measured from trial 2
+    u[2, -1, 0] = 10.5  # the last sample holds the peak, 10.5 times trial 2's
+    assert "sample 100 of 100" in input_growth(u)
+    u[2, -1, 0] = 9.5  # not more than 10x
+    assert input_growth(u) is None
+    u[2, -6, 0] = 20.0  # the peak in sample 95: outside the last 5 samples
+    assert input_growth(u) is None
+    assert input_growth(np.zeros((K, n, 1))) is None
+    with pytest.raises(DimensionError):
+        input_growth(np.ones((n, 1)))
+
