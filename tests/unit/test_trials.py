@@ -24,8 +24,8 @@ from workbench import (
 )
 from workbench.exceptions import ArgumentTypeError, InputGrowthWarning
 from workbench.operators.gradient import ModelFree
-from workbench.simulation.trials import GROWTH_FACTOR, input_growth
 from workbench.signals import HeldNoise, WhiteNoise, polynomial
+from workbench.simulation.trials import GROWTH_FACTOR, input_growth
 
 T = 0.001
 N = 200
