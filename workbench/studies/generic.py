@@ -31,7 +31,7 @@ import numpy as np
 from ..exceptions import InputGrowthWarning, LearningDivergenceWarning, WorkbenchError
 from ..problems import Problem, as_problem
 
-__all__ = ["build_report", "figure_errors", "q_floors", "run_designs", "true_cases"]
+__all__ = ["build_report", "figure_errors", "other_site", "q_floors", "run_designs", "true_cases"]
 
 #: The columns of a check row shown in the verdict table, with their headings.
 _VERDICT_COLUMNS = (("design", "design"), ("plant", "plant"), ("T", "T (s)"), ("criterion", "sup |Q(1 - H G)|"),
@@ -43,22 +43,33 @@ _NO_TRUE_PLANT = "none (the trials run on the model: a design check, not a robus
 
 
 def true_cases(prob: Problem, case: Any) -> list[Any]:
-    """The design ``case`` (designed on the model's trial) once per true plant of ``prob``: the same law and
-    reference on the true plant's trial (:class:`workbench.designs.DesignCase`); empty without true plants."""
-    from ..designs import DesignCase
-    from ..lifted import lift
+    """The design ``case`` (designed on the model's trial) once per true plant of ``prob`` (``[true_plant]``,
+    ``[[plant_set]]``): the same law and reference on each plant's trial (:func:`workbench.designs.verification_cases`)."""
+    from ..designs import verification_cases
 
-    plants = prob.true_plants(case.T) if hasattr(prob, "true_plants") else []
-    out = []
-    for p in plants:
-        lifted = lift(p, case.lifted.N)
-        out.append(DesignCase(case.name, case.kind, case.T, p, lifted, case.operator, case.reference))
-    return out
+    return verification_cases(prob, case)
 
 
 def _plant_name(case: Any, model: bool) -> str:
-    name = getattr(case.plant, "name", "") or ""
-    return ("model" if model else "true plant") if not name else name
+    name = getattr(case, "plant_name", None)
+    if isinstance(name, str) and name:
+        return name
+    return "model" if model else (getattr(case.plant, "name", "") or "true plant")
+
+
+def other_site(prob: Problem) -> Problem | None:
+    """The same problem with learning at the other site of its ``[controller]`` loop (``"input"`` <->
+    ``"reference"``), or None without a controller: the same designs, parameters and plants."""
+    import copy
+
+    from ..problems import parse_problem
+
+    if prob.spec.controller is None:
+        return None
+    data = copy.deepcopy(dict(prob.data))
+    here = prob.spec.controller.learn_at
+    data["controller"] = {**data["controller"], "learn_at": "input" if here == "reference" else "reference"}
+    return parse_problem(prob.path, data)
 
 
 def q_floors(case: Any, trials: list[Any]) -> dict[str, float] | None:
@@ -76,8 +87,8 @@ def q_floors(case: Any, trials: list[Any]) -> dict[str, float] | None:
 def run_designs(prob: Problem) -> list[dict[str, Any]]:
     """Check and run every design of ``prob`` at every period, on the model and on every true plant: one
     dict per (design, period, plant) with the :func:`workbench.designs.check_case` fields (``design, kind,
-    T, N, criterion, spectral_radius, induced_norm, converges``, and the verdicts where the check gives
-    them), ``plant`` (its name), ``on_model``, ``sup_error``, ``l2_error``, ``max_input`` (per trial),
+    T, N, plant, criterion, spectral_radius, induced_norm, converges, asymptotic, monotone, tolerance,
+    reason, max_input`` over the trials), ``on_model``, ``sup_error``, ``l2_error``, ``max_input_per_trial``,
     ``plant_runs`` (the plant runs of all trials), ``input_growth``, ``diverged_at`` (index from 0, or
     ``None``), ``floor`` (the Q-filter's error floor, or ``None``) and ``history`` (left out of
     ``numbers.json``)."""
@@ -90,14 +101,14 @@ def run_designs(prob: Problem) -> list[dict[str, Any]]:
             cases = [case, *true_cases(prob, case)]
             floors = q_floors(case, cases)
             for i, c in enumerate(cases):
-                row = check_case(c)
                 with warnings.catch_warnings():  # a divergence or input growth is a result here: it is in the table
                     warnings.simplefilter("ignore", LearningDivergenceWarning)
                     warnings.simplefilter("ignore", InputGrowthWarning)
                     h = run_case(c, n_trials)
+                row = check_case(c, h)
                 name = _plant_name(c, i == 0)
                 runs.append({**row, "plant": name, "on_model": i == 0, "sup_error": h.sup_error,
-                             "l2_error": h.l2_error, "max_input": _max_input(h),
+                             "l2_error": h.l2_error, "max_input_per_trial": _max_input(h),
                              "plant_runs": int(np.sum(getattr(h, "plant_runs", np.ones(h.n_trials)))),
                              "input_growth": getattr(h, "input_growth", None), "diverged_at": h.diverged_at,
                              "floor": None if floors is None else floors[name], "history": h, "case": c})
@@ -166,18 +177,15 @@ Sampling periods {Ts} s; {n_trials} trials, numbered from 1 (`u_1 = 0`); the err
 lifted trial's output samples. Every number's source is in the file's `[sources]` table.
 """,
     )
-    tol = next((getattr(r.get("asymptotic_verdict"), "tolerance", None) for r in runs if r.get("asymptotic_verdict")),
-               None)
-    if tol is None:
-        from ..verdict import MARGIN
+    from ..verdict import MARGIN
 
-        tol = MARGIN
+    tol = next((r["tolerance"] for r in runs if r.get("tolerance") is not None), MARGIN)
     rows = []
     for r in runs:
         rows.append([_cell(r.get(k)) for k, _ in _VERDICT_COLUMNS]
                     + [float(r["l2_error"][-1]) if len(r["l2_error"]) else "-",
                        "-" if r["floor"] is None else r["floor"],
-                       float(r["max_input"][-1]) if len(r["max_input"]) else "-",
+                       r.get("max_input", "-"),
                        r["plant_runs"],
                        "-" if r["diverged_at"] is None else f"trial {r['diverged_at'] + 1}"])
     reasons = [f"- **{r['design']}** on `{r['plant']}` (T = {r['T']:g} s): {r['reason']}"
@@ -187,7 +195,7 @@ lifted trial's output samples. Every number's source is in the file's `[sources]
     rep.section(
         "Verdicts, on the model and on the true plants",
         markdown_table([h for _, h in _VERDICT_COLUMNS]
-                       + [f"||e_{n_trials}||", "Q floor ||e_inf||", f"max |u_{n_trials}|", "plant runs", "diverged"],
+                       + [f"||e_{n_trials}||", "Q floor ||e_inf||", "max |u| (all trials)", "plant runs", "diverged"],
                        rows)
         + f"""
 
@@ -209,6 +217,23 @@ model: that is the robustness the design has.
             " (`workbench.stability.q_floor`): what `Q` removes from the input the inverse would learn.\n\n"
             + markdown_table(["design", "plant", "T (s)", "||e_inf||", f"||e_{n_trials}||"],
                              [[r["design"], r["plant"], r["T"], r["floor"], float(r["l2_error"][-1])] for r in floors]),
+        )
+    other = other_site(prob)
+    if other is not None:
+        from ..designs import check_problem
+
+        site = other.spec.controller.learn_at
+        other_rows = check_problem(other, run=False)
+        rep.numbers["other_site"] = {"learn_at": site, "rows": other_rows}
+        rep.section(
+            f"The same designs learning at the {site}",
+            f"The file learns at the {prob.spec.controller.learn_at}; here the same laws, with the same parameters,"
+            f" are designed on the model loop learning at the {site} (the learned signal is"
+            f" {'added to the control signal' if site == 'input' else 'the loop reference'}) and checked on every"
+            " plant (no trials). A gain tuned for one site does not carry over: at the input it multiplies an error"
+            " in output units into the plant's input units.\n\n"
+            + markdown_table([h for _, h in _VERDICT_COLUMNS],
+                             [[_cell(r.get(k)) for k, _ in _VERDICT_COLUMNS] for r in other_rows]),
         )
     rep.numbers["runs"] = [{k: v for k, v in r.items() if k not in ("history", "case")} for r in runs]
     rep.numbers["margin"] = tol
