@@ -1,4 +1,11 @@
-"""The command line: ``workbench list | check | run | report | sweep | schema`` (also ``python -m workbench``).
+"""The command line: ``workbench list | check | run | step | report | sweep | schema`` (also ``python -m workbench``).
+
+* ``check``: every criterion of every design on the model, on each true plant (``[true_plant]``) and the
+  worst case over ``[[plant_set]]``, with the verdicts (:mod:`workbench.verdict`: ``converges`` /
+  ``marginal`` / ``fails``, the tolerance stated) and ``max |u|`` of a run on each plant;
+* ``run``: the trials on the true plant (the law designed on the model), the error and ``max |u|`` per trial;
+* ``step``: one update of a designed law from a trial recorded on real hardware (CSV or NPZ files), with the
+  same checks as the API, written atomically.
 
 Exit codes, for scripts:
 
@@ -29,7 +36,8 @@ from .exceptions import ArgumentError, ArgumentTypeError, WorkbenchError
 from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, parse_problem
 
 __all__ = [
-    "EXIT_FAILED", "EXIT_INPUT", "EXIT_NUMERICAL", "EXIT_OK", "main", "parser", "sweep_point",
+    "EXIT_FAILED", "EXIT_INPUT", "EXIT_NUMERICAL", "EXIT_OK", "check_rows", "main", "parser", "sweep_point",
+    "with_overrides",
 ]
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_NUMERICAL = 0, 1, 2, 3
@@ -87,6 +95,7 @@ def _expected_failures(problem: Problem, rows: list[dict]) -> list[str]:
     """``[expected] "design.field" = {value, tol}`` against the rows (every period); a key without a
     design (a study problem's ``rho``) is the field of the first row that has it (the study's main design)."""
     bad = []
+    rows = [r for r in rows if r.get("plant", "model") == "model"]  # the expected values are the model's
     for key, exp in problem.expected.items():
         design, _, field = key.rpartition(".")
         hits = [r for r in rows if r.get("design") == design and field in r] if design else \
@@ -103,13 +112,15 @@ def _expected_failures(problem: Problem, rows: list[dict]) -> list[str]:
     return bad
 
 
-def check_rows(problem: Problem) -> list[dict]:
-    """The criteria of a problem's designs; study problems through their study's ``check`` (the registry
-    :data:`workbench.studies.STUDIES`: the study whose ``problems`` name it, or the file's ``[problem] report``)."""
+def check_rows(problem: Problem, run: bool = True) -> list[dict]:
+    """The criteria of a problem's designs on the model and on every true plant
+    (:func:`workbench.designs.check_problem`, with a run on each plant unless ``run`` is False); study
+    problems through their study's ``check`` (the registry :data:`workbench.studies.STUDIES`: the study whose
+    ``problems`` name it, or the file's ``[problem] report``)."""
     if problem.designs:
-        from .designs import check_case, design_cases
+        from .designs import check_problem
 
-        return [check_case(c) for c in design_cases(problem)]
+        return check_problem(problem, run=run)
     studies = _reports_module()
     study = studies.study_for_problem(problem.name) or studies.STUDIES.get(problem.spec.problem.report or "")
     if study is None:
@@ -118,52 +129,268 @@ def check_rows(problem: Problem) -> list[dict]:
     return study.check(problem)
 
 
+#: The columns ``check`` shows of a design problem's rows (file key, heading); ``--json`` has every key.
+_CHECK_COLUMNS = (("design", "design"), ("T", "T"), ("N", "N"), ("plant", "plant"), ("criterion", "criterion"),
+                  ("spectral_radius", "spectral radius"), ("induced_norm", "induced norm"),
+                  ("asymptotic", "asymptotic"), ("monotone", "monotone"), ("max_input", "max |u|"))
+
+
 def cmd_check(args) -> int:
     problem = load_problem(args.problem)
-    rows = check_rows(problem)
+    rows = check_rows(problem, run=not args.no_run)
     bad = _expected_failures(problem, rows)
     if args.json:
         print(json.dumps({"problem": problem.name, "rows": rows, "expected_failures": bad}, default=float, indent=2))
+    elif problem.designs:
+        cols = [(k, h) for k, h in _CHECK_COLUMNS if any(k in r for r in rows)]
+        print(_table([h for _, h in cols], [[r.get(k) for k, _ in cols] for r in rows]))
+        tol = next((r["tolerance"] for r in rows if r.get("tolerance") is not None), None)
+        print(f"\nverdicts: converges / marginal / fails; marginal when |value - 1| <= {tol:g} (relative to 1);"
+              " asymptotic: the finite trial's spectral radius decides (the criterion sup |Q(1 - H G)| is the"
+              " long-trial view); monotone: the induced norm decides. The laws are designed on the model; the other"
+              " rows run the same law on that plant." + ("" if args.no_run else
+                                                          f" max |u|: the largest input over {problem.n_trials} trials."))
+        for r in rows:
+            notes = [r["reason"]] + (["the learned input grows at the end of the trial"] if r.get("input_growth") else [])
+            if r.get("diverged_at") is not None:
+                notes.append(f"diverged at trial {r['diverged_at'] + 1}")
+            if r.get("criterion_error"):
+                notes.append(f"no frequency criterion: {r['criterion_error']}")
+            print(f"  {r['design']} (T = {r['T']:g} s) on {r['plant']}: " + "; ".join(notes))
     else:
         keys = [k for k in rows[0] if not k.endswith("_error")] if rows else []
         print(_table(keys, [[r.get(k) for k in keys] for r in rows]))
-        for b in bad:
-            print(f"expected value not met: {b}", file=sys.stderr)
+    for b in bad:
+        print(f"expected value not met: {b}", file=sys.stderr)
     if bad:
         return EXIT_FAILED
-    if args.strict and any(r.get("converges") is False for r in rows):
+    if args.strict and any(r.get("converges") is False or r.get("asymptotic") == "marginal" for r in rows):
         return EXIT_FAILED
     return EXIT_OK
 
 
 # ---------------------------------------------------------------------------- run
+def _period(problem: Problem, T: float | None, required: bool = False) -> float | None:
+    """``--T`` as one of the problem's periods (None when not given, unless ``required`` and there are several)."""
+    if T is None:
+        if required:
+            if len(problem.periods) == 1:
+                return problem.periods[0]
+            raise ProblemError(f"{problem.path}: give --T, one of the problem's periods {problem.periods}")
+        return None
+    hit = next((t for t in problem.periods if abs(T - t) <= 1e-12 * t), None)
+    if hit is None:
+        raise ProblemError(f"{problem.path}: --T {T} is not one of the problem's periods {problem.periods}")
+    return hit
+
+
+def _run_target(problem: Problem, case: Any, plant: str | None) -> Any:
+    """The case to run: on ``--plant`` (``model``, ``true plant`` or a set member's name), by default the true
+    plant when the problem declares one, else the model."""
+    from .designs import verification_cases
+
+    cases = {"model": case} | {c.plant_name: c for c in verification_cases(problem, case)}
+    if plant is None:
+        return next((c for c in cases.values() if c.role == "true"), case)
+    if plant not in cases:
+        raise ProblemError(f"{problem.path}: --plant {plant!r}: not a plant of the problem; plants: {', '.join(cases)}")
+    return cases[plant]
+
+
 def cmd_run(args) -> int:
-    """Run the trials of a problem's designs (periods, trial counts and laws from the typed problem)."""
+    """Run the trials of a problem's designs on the true plant (the laws designed on the model; periods, trial
+    counts and laws from the typed problem); on the model when the problem declares no true plant."""
+    import warnings
+
     from .designs import design_cases, run_case
+    from .exceptions import InputGrowthWarning, LearningDivergenceWarning
 
     problem = load_problem(args.problem)
-    T = None
-    if args.T is not None:
-        T = next((t for t in problem.periods if abs(args.T - t) <= 1e-12 * t), None)
-        if T is None:
-            raise ProblemError(f"{problem.path}: --T {args.T} is not one of the problem's periods {problem.periods}")
+    T = _period(problem, args.T)
     if args.trials is not None and args.trials < 1:
         print(f"workbench run: --trials must be a positive integer; got {args.trials}", file=sys.stderr)
         return EXIT_INPUT
     n = args.trials or problem.n_trials
     out = []
-    for case in design_cases(problem, T=T, design=args.design):
-        h = run_case(case, n, progress=_progress(args))
-        out.append({"design": case.name, "T": case.T, "N": case.lifted.N, "sup_error": h.sup_error.tolist(),
-                    "l2_error": h.l2_error.tolist(), "diverged_at": h.diverged_at})
+    for model_case in design_cases(problem, T=T, design=args.design):
+        case = _run_target(problem, model_case, args.plant)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LearningDivergenceWarning)
+            warnings.simplefilter("always", InputGrowthWarning)
+            h = run_case(case, n, progress=_progress(args))
+        for w in caught:
+            if issubclass(w.category, (LearningDivergenceWarning, InputGrowthWarning)):
+                print(f"warning: {case.name} (T = {case.T:g} s) on {case.plant_name}: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        out.append({"design": case.name, "T": case.T, "N": case.lifted.N, "plant": case.plant_name,
+                    "designed_on": "model", "on_model": case.on_model, "sup_error": h.sup_error.tolist(),
+                    "l2_error": h.l2_error.tolist(), "max_input": h.max_input.tolist(),
+                    "plant_runs": h.plant_runs.tolist(), "input_growth": h.input_growth, "diverged_at": h.diverged_at})
     if args.json:
         print(json.dumps({"problem": problem.name, "trials": n, "runs": out}, indent=2))
         return EXIT_OK
     for r in out:
-        print(f"\n{r['design']}  (T = {r['T']:g} s, N = {r['N']})" + (
+        where = "on the model (no [true_plant] declared)" if r["on_model"] else \
+            f"on {r['plant']!r}, designed on the model"
+        print(f"\n{r['design']}  (T = {r['T']:g} s, N = {r['N']}) {where}" + (
             f"  diverged at trial {r['diverged_at'] + 1}" if r["diverged_at"] is not None else ""))
-        print(_table(["trial", "sup |e|", "||e||_2"],
-                     [[k + 1, s, l2] for k, (s, l2) in enumerate(zip(r["sup_error"], r["l2_error"], strict=True))]))
+        extra = any(k > 1 for k in r["plant_runs"])
+        header = ["trial", "sup |e|", "||e||_2", "max |u|"] + (["plant runs"] if extra else [])
+        print(_table(header, [[k + 1, s, l2, m] + ([pr] if extra else []) for k, (s, l2, m, pr) in enumerate(
+            zip(r["sup_error"], r["l2_error"], r["max_input"], r["plant_runs"], strict=True))]))
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------- step
+#: The NPZ array of each ``step`` file (``--input``, ``--error``, ``--previous-error``).
+_NPZ_KEYS = {"input": "u", "error": "e", "previous-error": "e_prev"}
+#: A CSV column with this header is the time (s), checked against the trial's grid; the others are channels.
+_TIME_COLUMN = "t"
+
+
+def _read_signal(path: str, what: str, N: int, width: int, t_grid: np.ndarray, T: float) -> tuple[np.ndarray, list[str]]:
+    """A recorded trial signal ``(N, width)`` from a CSV (a header row, one column per channel, an optional
+    time column ``t``) or an NPZ file (array ``u``, ``e`` or ``e_prev``), with the checks of the API: shape,
+    finite values, and the period (a time column must be the trial's grid ``t_grid``). Returns the signal and
+    its channel names. Errors name the file, the column and the row."""
+    from .exceptions import DimensionError, NonFiniteError, TimeDomainError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ArgumentError(f"--{what} {path}: no such file")
+    names: list[str]
+    t = None
+    if p.suffix == ".npz":
+        key = _NPZ_KEYS[what]
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                if key not in data.files:
+                    raise ArgumentError(f"--{what} {path}: no array {key!r} (arrays: {', '.join(data.files) or 'none'})")
+                arr = np.array(data[key], dtype=float)
+                if _TIME_COLUMN in data.files:
+                    t = np.array(data[_TIME_COLUMN], dtype=float).reshape(-1)
+        except (OSError, ValueError) as exc:
+            raise ArgumentError(f"--{what} {path}: not a readable NPZ file of numbers ({exc})") from exc
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2:
+            raise DimensionError(f"--{what} {path}: array {key!r} must be (N, channels); got shape {arr.shape}")
+        names = [f"{key}{j}" for j in range(arr.shape[1])]
+        where = [f"array {key!r} column {j}" for j in range(arr.shape[1])]
+    else:
+        with open(p, newline="") as fh:
+            table = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+        if not table:
+            raise ArgumentError(f"--{what} {path}: empty file (expected a header row and one row per sample)")
+        header = [h.strip() for h in table[0]]
+        if any(_is_number(h) for h in header):
+            raise ArgumentError(f"--{what} {path}: the first row must be a header (channel names); got {table[0]}")
+        values = np.empty((len(table) - 1, len(header)))
+        for i, row in enumerate(table[1:], start=2):
+            if len(row) != len(header):
+                raise DimensionError(f"--{what} {path} line {i}: {len(row)} values; the header has {len(header)}"
+                                     f" columns {header}")
+            for j, cell in enumerate(row):
+                try:
+                    values[i - 2, j] = float(cell)
+                except ValueError:
+                    raise ArgumentError(f"--{what} {path} line {i} column {header[j]!r}: not a number: {cell!r}") from None
+        if _TIME_COLUMN in header:
+            k = header.index(_TIME_COLUMN)
+            t = values[:, k]
+            values = np.delete(values, k, axis=1)
+            header = header[:k] + header[k + 1:]
+        arr, names = values, header
+        where = [f"column {h!r}" for h in header]
+    if arr.shape[1] != width:
+        raise DimensionError(f"--{what} {path}: {arr.shape[1]} channel column(s) {names}; the design's trial has"
+                             f" {width} {'input' if what == 'input' else 'output'}(s)")
+    if arr.shape[0] != N:
+        raise DimensionError(f"--{what} {path}: {arr.shape[0]} samples; the design's trial has N = {N}")
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        i, j = bad[0]
+        raise NonFiniteError(f"--{what} {path} {where[j]}: sample {i + 1} is {arr[i, j]} (the values must be finite)")
+    if t is not None:
+        if t.shape != (N,) or not np.allclose(t, t_grid, rtol=0, atol=1e-9 * T):
+            k = int(np.argmax(np.abs(t - t_grid))) if t.shape == (N,) else 0
+            raise TimeDomainError(f"--{what} {path} column {_TIME_COLUMN!r}: the times must be the trial's grid"
+                                  f" {'(i + r) T' if what != 'input' else 'i T'} with T = {T:g} s, from {t_grid[0]:g} s;"
+                                  f" sample {k + 1} is {t[k] if t.size > k else 'missing'} s, expected {t_grid[k]:g} s")
+    return arr, names
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _write_atomically(path: Path, write: Any) -> None:
+    """``write(fh)`` into a temporary file next to ``path``, then rename it over ``path`` (never half a file)."""
+    import os
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def cmd_step(args) -> int:
+    r"""One update :math:`u_{k+1}` of a designed law from a trial recorded on the hardware: the law is designed
+    on the problem's model at ``--T`` (the trial's length from the problem), reads ``u_k`` (``--input``),
+    ``e_k`` (``--error``; sample ``i`` is :math:`y_d(i + r) - y(i + r)`) and, for a two-trial law,
+    :math:`e_{k-1}` (``--previous-error``), and writes :math:`u_{k+1}` to ``--out`` (CSV or NPZ, atomically)."""
+    from .designs import design_cases
+    from .exceptions import SolverFailure
+
+    problem = load_problem(args.problem)
+    T = _period(problem, args.T, required=True)
+    (case,) = design_cases(problem, T=T, design=args.design)
+    op, lifted = case.operator, case.lifted
+    if getattr(op.tags(), "experiments", 0):
+        raise ArgumentError(f"workbench step: design {case.name!r} ({case.kind}) measures on the plant during its"
+                              f" update ({op.tags().experiments} extra run(s)); it cannot step from recorded files")
+    u, names = _read_signal(args.input, "input", lifted.N, lifted.nu, lifted.t_input, T)
+    e, _ = _read_signal(args.error, "error", lifted.N, lifted.ny, lifted.t_output, T)
+    history = None
+    if args.previous_error is not None:
+        e_prev, _ = _read_signal(args.previous_error, "previous-error", lifted.N, lifted.ny, lifted.t_output, T)
+        history = [e_prev]
+    u_next = op.update(u, e, history=history)
+    bounds = getattr(op, "bounds", None)
+    if bounds is not None:  # the design's input bounds hold (the constrained programme enforces them; never clipped here)
+        from .operators.norm_optimal import check_bounds
+
+        lo, hi = check_bounds(case.name, "bounds", bounds).arrays(case.name, "bounds", lifted.N, lifted.nu)
+        v = u_next.reshape(-1)
+        slack = 1e-7 * max(1.0, float(np.max(np.abs(v))))
+        if np.any(v < lo - slack) or np.any(v > hi + slack):
+            i = int(np.argmax(np.maximum(lo - v, v - hi)))
+            raise SolverFailure(f"workbench step: design {case.name!r}: u_next violates its bounds at sample"
+                                f" {i // lifted.nu + 1}, channel {i % lifted.nu}: {v[i]:.6g} outside [{lo[i]:g}, {hi[i]:g}]")
+    out = Path(args.out)
+    if out.suffix == ".npz":
+        _write_atomically(out, lambda fh: np.savez(fh, u=u_next, t=lifted.t_input))
+    else:
+        def write_csv(fh):
+            lines = [",".join([_TIME_COLUMN, *names])]
+            lines += [",".join(repr(float(x)) for x in (t, *row)) for t, row in zip(lifted.t_input, u_next, strict=True)]
+            fh.write(("\n".join(lines) + "\n").encode())
+
+        _write_atomically(out, write_csv)
+    if not args.quiet:
+        print(f"step: {case.name} ({case.kind}, T = {T:g} s, N = {lifted.N}) designed on the model: u_next -> {out}"
+              f" (max |u_next| = {float(np.max(np.abs(u_next))):.6g})")
     return EXIT_OK
 
 
@@ -359,14 +586,27 @@ def parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="the stability criteria of a problem's designs")
     c.add_argument("problem", help="a name in problems/ or a path to a TOML file")
     c.add_argument("--json", action="store_true")
-    c.add_argument("--strict", action="store_true", help="exit 1 if a design does not meet its criteria")
+    c.add_argument("--strict", action="store_true",
+                   help="exit 1 if a design's asymptotic verdict is not 'converges' on the model or a true plant")
+    c.add_argument("--no-run", action="store_true", help="the criteria only: no trials (no max |u|)")
     r = sub.add_parser("run", help="run the trials and print the error per trial")
     r.add_argument("problem")
     r.add_argument("--trials", type=int)
     r.add_argument("--design", help="only this design")
     r.add_argument("--T", type=float, help="only this sampling period")
+    r.add_argument("--plant", help="run on this plant: model, true plant, or a [[plant_set]] name (default: the true"
+                   " plant if declared, else the model)")
     r.add_argument("--json", action="store_true")
     r.add_argument("--quiet", action="store_true")
+    st = sub.add_parser("step", help="one update of a designed law from a recorded trial (CSV or NPZ), for hardware")
+    st.add_argument("problem")
+    st.add_argument("--design", required=True, help="the [[design]] name")
+    st.add_argument("--input", required=True, help="u_k: CSV (header row, one column per input, optional t) or NPZ (u)")
+    st.add_argument("--error", required=True, help="e_k = y_d - y on the paired grid: CSV or NPZ (e)")
+    st.add_argument("--previous-error", help="e_(k-1), for a two-trial law: CSV or NPZ (e_prev)")
+    st.add_argument("--out", required=True, help="where u_(k+1) goes: CSV (t and the input's columns) or NPZ (u, t)")
+    st.add_argument("--T", type=float, help="the sampling period (one of the problem's; needed when it has several)")
+    st.add_argument("--quiet", action="store_true")
     p = sub.add_parser("report", help="build reports into reports/out/ (with an index.html)")
     p.add_argument("names", nargs="*")
     p.add_argument("--all", action="store_true")
@@ -387,8 +627,8 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-COMMANDS = {"list": cmd_list, "check": cmd_check, "run": cmd_run, "report": cmd_report, "sweep": cmd_sweep,
-            "schema": cmd_schema}
+COMMANDS = {"list": cmd_list, "check": cmd_check, "run": cmd_run, "step": cmd_step, "report": cmd_report,
+            "sweep": cmd_sweep, "schema": cmd_schema}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,11 @@ code; a file holds only their constants.
 Layout (see ``problems/README.md``; the JSON Schema is :func:`json_schema`, ``workbench schema``)::
 
     [problem]     name, title, paper, report, extensions          -> ProblemMeta
-    [plant]       A, B, C[, D][, dt]  or  num, den[, dt]           -> StateSpacePlant | TransferFunctionPlant
+    [plant]       A, B, C[, D][, dt]  or  num, den[, dt]           -> StateSpacePlant | TransferFunctionPlant (the model)
+    [true_plant]  the same form as [plant]                         -> the plant the design is verified on
+    [[plant_set]] name, and A, B, C[, D][, dt] or num, den[, dt]   -> PlantSetMember (a set to verify on)
+    [controller]  num, den | A, B, C[, D] [, dt], or kind = "PID"   -> a feedback loop around every plant
+                  with kp, ki, kd, tf [, dt]; learn_at, method        (workbench.ClosedLoop)
     [sampling]    T (a period or a list), sweep                    -> Sampling
     [trial]       duration or N, n_trials, grid                    -> Trial
     [reference]   kind = "polynomial" | "sinusoid" | "step", ...   -> PolynomialReference | ...
@@ -27,9 +31,18 @@ are kept (bool, int, float, str, ``Literal``, None, sequences of those); a param
 code-only and not in the file. The few parameters that files write under another name than the
 constructor's are in ONE table, :data:`PARAMETER_ALIASES`.
 
+A parameter typed by a ``TypedDict`` of TOML types (a Q-filter's
+:class:`~workbench.filters.QFilterSpec`, ``q_filter = {cutoff = 20.0, order = 2}``) is an inline table.
+
+**Model and true plants.** ``[plant]`` is the model the laws are designed on; ``[true_plant]`` and the
+members of ``[[plant_set]]`` are the plants the design is verified on (``workbench check`` reports every
+criterion on each, and the worst case over the set; ``workbench run`` runs on the true plant). With a
+``[controller]``, every one of them is the feedback loop :class:`workbench.ClosedLoop` of that plant and
+the controller (learning at ``learn_at``, sampled by ``method``).
+
 What is derived from a problem is derived here, once: :attr:`Problem.periods`,
-:meth:`Problem.sampled_plant`, :meth:`Problem.trial_length`, :meth:`Problem.reference_signal`,
-:attr:`Problem.n_trials`, :meth:`Problem.build_operator`.
+:meth:`Problem.sampled_plant`, :meth:`Problem.verification_plants`, :meth:`Problem.trial_length`,
+:meth:`Problem.reference_signal`, :attr:`Problem.n_trials`, :meth:`Problem.build_operator`.
 """
 
 from __future__ import annotations
@@ -47,6 +60,7 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
+import typing_extensions
 from annotated_types import Ge, Gt
 from pydantic import (
     AfterValidator,
@@ -72,6 +86,8 @@ from .plants import Plant
 
 __all__ = [
     "DEFAULT_N_TRIALS", "PARAMETER_ALIASES", "PROBLEMS_DIR", "DesignSpec", "Expected", "ExpectedSpec",
+    "PIDController", "PlantSetMember", "StateSpaceController", "StateSpacePlantMember", "TransferFunctionController",
+    "TransferFunctionPlantMember", "VerificationPlant",
     "PolynomialReference", "Problem", "ProblemError", "ProblemMeta", "ProblemSpec", "Sampling",
     "SinusoidReference", "StateSpacePlant", "StepReference", "TransferFunctionPlant", "Trial",
     "as_problem", "build_design", "design_kinds", "design_kinds_markdown", "design_model", "json_schema", "write_schema_files",
@@ -196,6 +212,92 @@ PlantSpec = Annotated[
 ]
 
 
+class StateSpacePlantMember(StateSpacePlant):
+    """A ``[[plant_set]]`` member in state space: its ``name`` and ``A, B, C[, D][, dt]``."""
+
+    name: Name = Field(description="the member's name (in the check's rows)")
+
+
+class TransferFunctionPlantMember(TransferFunctionPlant):
+    """A ``[[plant_set]]`` member as a transfer function: its ``name`` and ``num, den[, dt]``."""
+
+    name: Name = Field(description="the member's name (in the check's rows)")
+
+
+PlantSetMember = Annotated[
+    Annotated[StateSpacePlantMember, Tag("state_space")] | Annotated[TransferFunctionPlantMember, Tag("transfer_function")],
+    Discriminator(_plant_form, custom_error_type="plant_form",
+                  custom_error_message="needs A, B, C (state space) or num, den (transfer function)"),
+]
+
+
+class _ControllerTable(_Table):
+    """What every ``[controller]`` form has: where learning acts and how a continuous controller is sampled."""
+
+    learn_at: Literal["input", "reference"] = Field(
+        "input", description="learning added to the control signal ('input') or as the loop's reference")
+    method: Literal["zoh", "tustin"] = Field(
+        "zoh", description="a continuous loop sampled as a whole with a zero-order hold, or the controller by Tustin")
+
+
+class StateSpaceController(_ControllerTable):
+    r"""``[controller]`` in state space, from the errors :math:`r - y` to the plant's inputs."""
+
+    A: Matrix
+    B: Matrix
+    C: Matrix
+    D: Matrix | None = None
+    dt: PosFloat | None = Field(None, description="s; continuous without it")
+
+    def build(self, name: str = "controller") -> Plant:
+        """The controller :class:`~workbench.plants.Plant`."""
+        return Plant.from_ss(self.A, self.B, self.C, self.D, dt=self.dt, name=name)
+
+
+class TransferFunctionController(_ControllerTable):
+    r"""``[controller]`` as a transfer function :math:`\mathrm{num}/\mathrm{den}` (highest power first)."""
+
+    num: Vector
+    den: Vector
+    dt: PosFloat | None = Field(None, description="s; continuous without it")
+
+    def build(self, name: str = "controller") -> Plant:
+        """The controller :class:`~workbench.plants.Plant`."""
+        return Plant.from_tf(self.num, self.den, dt=self.dt, name=name)
+
+
+class PIDController(_ControllerTable):
+    r"""``[controller] kind = "PID"``: :math:`k_p + k_i / s + k_d s / (t_f s + 1)` (:func:`workbench.loops.PID`),
+    Tustin-sampled at ``dt`` when given."""
+
+    kind: Literal["PID"]
+    kp: Float
+    ki: Float = 0.0
+    kd: Float = 0.0
+    tf: PosFloat | None = Field(None, description="s: the derivative filter's time constant (needed when kd != 0)")
+    dt: PosFloat | None = Field(None, description="s; continuous without it")
+
+    def build(self, name: str = "PID") -> Plant:
+        """The controller :class:`~workbench.plants.Plant` (:func:`workbench.loops.PID`)."""
+        from .loops import PID
+
+        return PID(self.kp, self.ki, self.kd, tf=self.tf, dt=self.dt, name=name)
+
+
+def _controller_form(v: Any) -> str | None:
+    if isinstance(v, Mapping):
+        return "pid" if "kind" in v else _plant_form(v)
+    return "pid" if hasattr(v, "kp") else _plant_form(v)
+
+
+ControllerSpec = Annotated[
+    Annotated[StateSpaceController, Tag("state_space")] | Annotated[TransferFunctionController, Tag("transfer_function")]
+    | Annotated[PIDController, Tag("pid")],
+    Discriminator(_controller_form, custom_error_type="controller_form",
+                  custom_error_message='needs num, den or A, B, C (a linear controller), or kind = "PID" with kp'),
+]
+
+
 class Sampling(_Table):
     """``[sampling]``: the periods a continuous plant is sampled at (zero-order hold)."""
 
@@ -304,6 +406,8 @@ def _toml_type(annotation: Any, module: str = "") -> Any:
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
     if origin is Annotated:
         return _toml_type(args[0], module)
+    if typing_extensions.is_typeddict(annotation):
+        return _toml_typeddict(annotation, module)
     if origin in (Union, types.UnionType):
         kept = [t for t in (_toml_type(a, module) for a in args) if t is not None]
         if not kept:
@@ -324,6 +428,36 @@ def _toml_type(annotation: Any, module: str = "") -> Any:
         item = _toml_type(args[0], module) if args else TomlValue
         return None if item is None else tuple[item, ...]
     return None
+
+
+def _toml_typeddict(td: Any, module: str) -> Any:
+    """A ``TypedDict`` whose every value a TOML file can hold, as an inline table (unknown keys refused,
+    optional keys kept optional); None when a value is code-only. The law gets the plain dict."""
+    key = ("typeddict", td)
+    if key in _CACHE:
+        return _CACHE[key]
+    # with postponed annotations, Python 3.11's __required_keys__ misses NotRequired: read the hints' wrappers
+    hints = typing.get_type_hints(td, include_extras=True)
+    fields: dict[str, Any] = {}
+    optional: set[str] = set()
+    for name, hint in hints.items():
+        if typing.get_origin(hint) in (typing.NotRequired, typing_extensions.NotRequired):
+            optional.add(name)
+            hint = typing.get_args(hint)[0]
+        elif typing.get_origin(hint) in (typing.Required, typing_extensions.Required):
+            hint = typing.get_args(hint)[0]
+        elif name not in td.__required_keys__:
+            optional.add(name)
+        tp = _toml_type(hint, getattr(td, "__module__", module))
+        if tp is None or tp is type(None):
+            return None
+        fields[name] = typing_extensions.NotRequired[tp] if name in optional else tp
+    table = typing_extensions.TypedDict(f"{td.__name__}Table", fields)  # type: ignore[operator] - functional form
+    table.__pydantic_config__ = ConfigDict(extra="forbid", allow_inf_nan=False)  # type: ignore[attr-defined]
+    keys = [f"{n} (optional)" if n in optional else n for n in hints]
+    out = Annotated[table, _Says(f"an inline table {{{', '.join(keys)}}}", "inline tables")]
+    _CACHE[key] = out
+    return out
 
 
 def _param_docs(cls: type) -> dict[str, str]:
@@ -465,6 +599,13 @@ class ProblemSpec(BaseModel):
     ----------
     problem : ProblemMeta
     plant : StateSpacePlant or TransferFunctionPlant or None
+        The model.
+    true_plant : StateSpacePlant or TransferFunctionPlant or None
+        The plant the design is verified on.
+    plant_set : tuple of StateSpacePlantMember or TransferFunctionPlantMember
+        Further plants to verify on (the worst case over them is reported).
+    controller : StateSpaceController or TransferFunctionController or PIDController or None
+        Closed around the model and every true plant (``learn_at``, ``method``).
     sampling : Sampling
     trial : Trial
     reference : PolynomialReference or SinusoidReference or StepReference or None
@@ -481,6 +622,9 @@ class ProblemSpec(BaseModel):
 
     problem: ProblemMeta
     plant: PlantSpec | None = None
+    true_plant: PlantSpec | None = Field(None, description="the plant the design is verified on (the form of [plant])")
+    plant_set: tuple[PlantSetMember, ...] = Field((), description="plants the design is verified on, each with a name")
+    controller: ControllerSpec | None = Field(None, description="a feedback controller closed around every plant")
     sampling: Sampling = Sampling()
     trial: Trial = Trial()
     reference: ReferenceSpec | None = None
@@ -647,6 +791,9 @@ def _messages(path: Path, data: Mapping[str, Any], errors: list[Any]) -> list[st
     designs = data.get("design") if isinstance(data.get("design"), list) else []
     refs = {"polynomial": PolynomialReference, "sinusoid": SinusoidReference, "step": StepReference}
     plants = {"state_space": StateSpacePlant, "transfer_function": TransferFunctionPlant}
+    members_models = {"state_space": StateSpacePlantMember, "transfer_function": TransferFunctionPlantMember}
+    controllers = {"state_space": StateSpaceController, "transfer_function": TransferFunctionController,
+                   "pid": PIDController}
     for err in errors:
         loc, typ = tuple(err["loc"]), err["type"]
         if not loc:
@@ -655,13 +802,41 @@ def _messages(path: Path, data: Mapping[str, Any], errors: list[Any]) -> list[st
         model: type[BaseModel] | None = None
         if table in ("problem", "sampling", "trial"):
             model, where, raw = {"problem": ProblemMeta, "sampling": Sampling, "trial": Trial}[table], f"[{table}]", (table,)
-        elif table == "plant":
+        elif table in ("plant", "true_plant"):
             if typ == "plant_form":
                 body = _walk(data, loc)
-                lines[loc] = (f"{path}: [plant] needs A, B, C (state space) or num, den (transfer function); found"
+                lines[loc] = (f"{path}: [{table}] needs A, B, C (state space) or num, den (transfer function); found"
                               f" {sorted(body) if isinstance(body, Mapping) else _found(body)}")
                 continue
-            model, where, raw, rest = plants.get(rest[0]) if rest else None, "[plant]", ("plant",), rest[1:]
+            model, where, raw, rest = plants.get(rest[0]) if rest else None, f"[{table}]", (table,), rest[1:]
+        elif table == "controller":
+            if typ == "controller_form":
+                body = _walk(data, loc)
+                lines[loc] = (f'{path}: [controller] needs num, den or A, B, C (a linear controller), or kind = "PID"'
+                              f" with kp; found {sorted(body) if isinstance(body, Mapping) else _found(body)}")
+                continue
+            if rest and rest[0] == "pid" and rest[1:] == ("kind",):
+                lines[loc[:1]] = (f"{path}: [controller] kind: expected 'PID' (or no kind: num, den or A, B, C); found"
+                                  f" {_found(_walk(data, ('controller', 'kind')))}")
+                continue
+            model = controllers.get(rest[0]) if rest else None
+            where, raw, rest = "[controller]", ("controller",), rest[1:]
+        elif table == "plant_set":
+            members = data.get("plant_set") if isinstance(data.get("plant_set"), list) else []
+            if len(loc) == 1:
+                lines[loc] = f"{path}: plant_set: expected an array of tables ([[plant_set]]); found {_found(_walk(data, loc))}"
+                continue
+            i = loc[1]
+            m = members[i] if isinstance(i, int) and i < len(members) and isinstance(members[i], Mapping) else None
+            if m is None:
+                lines[loc[:2]] = f"{path}: [[plant_set]] #{i + 1}: expected a table; found {_found(_walk(data, loc[:2]))}"
+                continue
+            where = f"[[plant_set]] '{m['name']}'" if isinstance(m.get("name"), str) else f"[[plant_set]] #{i + 1}"
+            if typ == "plant_form":
+                lines[loc[:2]] = (f"{path}: {where} needs a name and A, B, C (state space) or num, den (transfer"
+                                  f" function); found {sorted(m)}")
+                continue
+            model, raw, rest = members_models.get(rest[1]) if len(rest) > 1 else None, ("plant_set", i), rest[2:]
         elif table == "reference":
             if typ in ("union_tag_invalid", "union_tag_not_found"):
                 kind = _walk(data, (*loc, "kind"))
@@ -688,7 +863,7 @@ def _messages(path: Path, data: Mapping[str, Any], errors: list[Any]) -> list[st
                 lines[loc[:2]] = (f"{path}: {where} kind: " + ("missing" if kind is None else f"unknown kind {_found(kind)}")
                                   + f"; the registered kinds are {', '.join(design_kinds())}")
                 continue
-            if typ in ("model_type", "model_attributes_type", "dict_type"):
+            if typ in ("model_type", "model_attributes_type", "dict_type") and not rest:
                 lines[loc[:2]] = f"{path}: {where}: expected a table; found {_found(d)}"
                 continue
             model = design_model(kind) if isinstance(kind, str) and kind in design_kinds() else None
@@ -719,12 +894,21 @@ def _messages(path: Path, data: Mapping[str, Any], errors: list[Any]) -> list[st
         if model is None:
             lines[(*raw, key)] = f"{path}: {where} {key}: {err['msg']}"
             continue
+        name = next((n for n, f in model.model_fields.items() if (f.alias or n) == key), None)
+        if len(rest) > 1 and isinstance(_walk(data, (*raw, key)), Mapping):  # in an inline table (a q_filter): one line
+            inner = rest[1]
+            what = {"extra_forbidden": f"unknown key {inner!r}", "missing": f"{inner} missing"}.get(
+                typ, f"{inner}: {err['msg'].lower()}; found {_found(_walk(data, (*raw, key, inner)))}")
+            prefix = f"{path}: {where} {key}: "
+            old = lines.get((*raw, key))
+            body = (old.removeprefix(prefix).rsplit("; expected ", 1)[0] + ", " if old else "") + what
+            lines[(*raw, key)] = f"{prefix}{body}; expected {_says(_field_type(model, name)) if name else err['msg']}"
+            continue
         if typ == "extra_forbidden":
             allowed = sorted(f.alias or n for n, f in model.model_fields.items())
             what = f" for a {kind}" if table == "design" else ""
             lines[(*raw, key)] = f"{path}: {where}: unknown key {key!r}{what}; expected one of {allowed}"
             continue
-        name = next((n for n, f in model.model_fields.items() if (f.alias or n) == key), None)
         expected = _says(_field_type(model, name)) if name is not None else err["msg"]
         if typ == "missing":
             lines[(*raw, key)] = f"{path}: {where} {key}: missing; expected {expected}"
@@ -745,6 +929,24 @@ class Expected:
     def check(self, got: float) -> bool:
         """``|got - value| <= tol``."""
         return abs(got - self.value) <= self.tol
+
+
+@dataclass(frozen=True, eq=False)
+class VerificationPlant:
+    """A plant a design is verified on (:meth:`Problem.verification_plants`).
+
+    Attributes
+    ----------
+    role : {"true", "set"}
+        The ``[true_plant]`` or a ``[[plant_set]]`` member.
+    name : str
+    plant : Plant
+        Sampled (the :class:`workbench.ClosedLoop` when the problem has a ``[controller]``).
+    """
+
+    role: str
+    name: str
+    plant: Plant
 
 
 @dataclass(frozen=True, eq=False)
@@ -789,8 +991,9 @@ class Problem:
         """Where the value at ``dotted`` comes from (its own entry, else its table's)."""
         return self.sources.get(dotted, "") or _covering_source(self.sources, dotted)
 
-    def plant(self, table: str = "plant") -> Plant:
-        """The plant of table ``table``: ``A, B, C[, D]`` or ``num, den``, with optional ``dt``."""
+    def plant(self, table: str = "plant", name: str | None = None) -> Plant:
+        """The plant of table ``table``: ``A, B, C[, D]`` or ``num, den``, with optional ``dt`` (named ``name``,
+        by default the problem's name)."""
         if table == "plant":
             spec = self.spec.plant
             if spec is None:
@@ -802,7 +1005,7 @@ class Problem:
                 raise ProblemError(f"{self.path}: [{table}] does not define a plant: "
                                    + "; ".join(e["msg"] for e in exc.errors(include_url=False))) from None
         try:
-            return spec.build(name=self.name)
+            return spec.build(name=self.name if name is None else name)
         except WorkbenchError as exc:
             raise ProblemError(f"{self.path}: [{table}] does not define a valid plant: {exc}") from exc
 
@@ -833,13 +1036,55 @@ class Problem:
         raise ProblemError(f"{self.path}: no sampling period: give [sampling] T or [plant] dt")
 
     def sampled_plant(self, T: float) -> Plant:
-        """The plant sampled at ``T`` with a zero-order hold, or as given when it is discrete with ``dt = T``."""
-        p = self.plant()
-        if p.dt is None:
-            return p.discretize(T)
-        if abs(p.dt - T) > 1e-12 * T:
-            raise ProblemError(f"{self.path}: [plant] dt: the plant is sampled at {p.dt} s; [sampling] asks for {T} s")
-        return p
+        """The model sampled at ``T`` with a zero-order hold, or as given when it is discrete with ``dt = T``;
+        with a ``[controller]``, the sampled loop :class:`workbench.ClosedLoop` of the model and the controller."""
+        return self._sampled("plant", self.plant(), T)
+
+    def controller(self) -> Plant | None:
+        """The ``[controller]`` as a controller :class:`~workbench.plants.Plant`, or None."""
+        spec = self.spec.controller
+        if spec is None:
+            return None
+        try:
+            return spec.build()
+        except WorkbenchError as exc:
+            raise ProblemError(f"{self.path}: [controller] does not define a valid controller: {exc}") from exc
+
+    def _sampled(self, table: str, p: Plant, T: float) -> Plant:
+        K = self.controller()
+        if K is None:
+            if p.dt is None:
+                return p.discretize(T)
+            if abs(p.dt - T) > 1e-12 * T:
+                raise ProblemError(f"{self.path}: [{table}] dt: the plant is sampled at {p.dt} s; [sampling] asks for {T} s")
+            return p
+        from .loops import ClosedLoop
+
+        c = self.spec.controller
+        try:
+            return ClosedLoop(p, K, learn_at=c.learn_at, method=c.method, name=p.name, dt=T)
+        except WorkbenchError as exc:
+            raise ProblemError(f"{self.path}: [{table}] with [controller] at T = {T} s: {exc}") from exc
+
+    def true_plants(self, T: float) -> list[Plant]:
+        """The sampled plants of :meth:`verification_plants` (named ``"true plant"`` and by the set's names)."""
+        return [v.plant for v in self.verification_plants(T)]
+
+    def verification_plants(self, T: float) -> list[VerificationPlant]:
+        """The plants the design is verified on, sampled at ``T`` (each in the ``[controller]``'s loop): the
+        ``[true_plant]`` (role ``"true"``, named ``"true plant"``), then every ``[[plant_set]]`` member (role
+        ``"set"``, under its name). Empty when the file declares neither."""
+        out = []
+        if self.spec.true_plant is not None:
+            true = self.plant("true_plant", "true plant")
+            out.append(VerificationPlant("true", "true plant", self._sampled("true_plant", true, T)))
+        for m in self.spec.plant_set:
+            try:
+                plant = m.build(name=m.name)
+            except WorkbenchError as exc:
+                raise ProblemError(f"{self.path}: [[plant_set]] '{m.name}' does not define a valid plant: {exc}") from exc
+            out.append(VerificationPlant("set", m.name, self._sampled(f"[plant_set] '{m.name}'", plant, T)))
+        return out
 
     def trial_length(self, T: float) -> int:
         r"""``N``: ``[trial] N``, or :math:`N = \mathrm{round}(\mathrm{duration} / T)`."""
@@ -923,6 +1168,15 @@ def _validate_design(path: Path, d: Mapping[str, Any]) -> DesignSpec:
         raise ProblemError("\n".join(_messages(path, {"design": [dict(d)]}, errors))) from None
 
 
+def _build_plant(path: Path, table: str, spec: Any, faults: list[str]) -> Plant | None:
+    """The plant of a validated plant table, or None with the constructor's refusal added to ``faults``."""
+    try:
+        return spec.build()
+    except WorkbenchError as exc:
+        faults.append(f"{path}: {table} does not define a valid plant: {exc}")
+        return None
+
+
 def _covering_source(sources: Mapping[str, str], dotted: str) -> str:
     """The source of ``dotted`` or of its nearest enclosing name (``design.P.p`` -> ``design.P`` -> ``design``)."""
     parts = dotted.split(".")
@@ -941,26 +1195,30 @@ def _numbers(value: Any) -> Iterator[float]:
     elif isinstance(value, (list, tuple)):
         for v in value:
             yield from _numbers(v)
+    elif isinstance(value, Mapping):  # an inline table (a design's q_filter)
+        for v in value.values():
+            yield from _numbers(v)
 
 
 def _number_fields(data: Mapping[str, Any]) -> Iterator[str]:
     """The dotted name of every field that holds a number, outside ``[problem]``, ``[expected]`` and
-    ``[sources]``; a design's fields are ``design.<NAME>.<key>``."""
+    ``[sources]``; a design's fields are ``design.<NAME>.<key>``, a set member's ``plant_set.<NAME>.<key>``."""
     for table, body in data.items():
         if table in ("problem", "expected", "sources"):
             continue
-        if table == "design":
+        if table in ("design", "plant_set"):
             for d in body:
                 for key, v in d.items():
                     if any(True for _ in _numbers(v)):
-                        yield f"design.{d['name']}.{key}"
+                        yield f"{table}.{d['name']}.{key}"
         elif isinstance(body, Mapping):
             for key, v in body.items():
                 if any(True for _ in _numbers(v)):
                     yield f"{table}.{key}"
 
 
-_STANDARD = ("problem", "plant", "sampling", "trial", "reference", "design", "expected", "sources")
+_STANDARD = ("problem", "plant", "true_plant", "plant_set", "controller", "sampling", "trial", "reference", "design",
+             "expected", "sources")
 
 
 def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
@@ -1007,7 +1265,22 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
             faults.append(f"{path}: [trial]: a problem with [[design]] entries needs duration (s) or N (samples)")
         if spec.plant is not None and spec.plant.dt is None and spec.sampling.T is None:
             faults.append(f"{path}: [sampling] T: a continuous [plant] needs a sampling period (or give [plant] dt)")
-    missing = [k for k in _number_fields(data) if not _covering_source(spec.sources, k)]
+    for table in ("true_plant", "plant_set", "controller"):
+        if getattr(spec, table) and spec.plant is None:
+            faults.append(f"{path}: [{table}]: needs the model, a [plant] table")
+    members = [m.name for m in spec.plant_set]
+    for n in dict.fromkeys(x for x in members if members.count(x) > 1):
+        faults.append(f"{path}: [[plant_set]] '{n}' name: used {members.count(n)} times; member names must be unique")
+    if spec.plant is not None:  # every plant of the file must have the model's inputs and outputs
+        model = _build_plant(path, "[plant]", spec.plant, faults)
+        for label, member in [("[true_plant]", spec.true_plant)] + [(f"[[plant_set]] '{m.name}'", m) for m in spec.plant_set]:
+            if member is None or model is None:
+                continue
+            other = _build_plant(path, label, member, faults)
+            if other is not None and (other.nu, other.ny) != (model.nu, model.ny):
+                faults.append(f"{path}: {label}: has {other.nu} input(s) and {other.ny} output(s); the model [plant] has"
+                              f" {model.nu} and {model.ny}")
+    missing = list(dict.fromkeys(k for k in _number_fields(data) if not _covering_source(spec.sources, k)))
     if missing:
         faults.append(f"{path}: [sources]: every number needs its source (paper, table, figure or \"assumed: ...\");"
                       f" missing for: {', '.join(missing)}")

@@ -226,8 +226,6 @@ def monotone_verdict(induced_norm: float | None = None, criterion: float | None 
                            " induced norm decides")
             else:
                 reason += f"; the frequency criterion {_fmt(crit)} < 1 disagrees although the law is causal (check the model)"
-        else:
-            reason += f"; the frequency criterion is {_fmt(crit)}"
     return Verdict(state, norm, tol, "induced norm", reason)
 
 
@@ -238,5 +236,6 @@ def combined_reason(asymptotic: Verdict | None, monotone: Verdict | None) -> str
     if asymptotic is not None and monotone is not None and asymptotic.state == "converges" \
             and monotone.state == "fails":
         parts.append("the error converges after a transient growth")
-    return "; ".join(parts) if parts else "no criterion applies (a constrained law: its theory is the monotone" \
-        " decrease on the model, which run shows)"
+    return "; ".join(parts) if parts else ("no criterion applies: the law is neither linear in the error nor a"
+                                           " learning filter (e.g. constrained, or a step that depends on the error);"
+                                           " run shows its trials")

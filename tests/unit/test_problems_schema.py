@@ -116,7 +116,32 @@ BAD = [
                                          r" the registered kinds are .*NormOptimal.*PType"),
     ('kind = "PType"\n', "", r"\[\[design\]\] 'P' kind: missing; the registered kinds are"),
     ("p = 5.0", "gain = 5.0", r"\[\[design\]\] 'P' \(PType\): unknown key 'gain' for a PType; expected one of"
-                              r" \['kind', 'name', 'p'\]"),
+                              r" \['kind', 'name', 'p', 'q_filter'\]"),
+    # a TypedDict parameter is an inline table: its keys and values checked, the law's own checks at load
+    ("p = 5.0", "p = 5.0\nq_filter = {cutoff = 20.0, ordr = 2}",
+     r"\[\[design\]\] 'P' \(PType\) q_filter: order missing, unknown key 'ordr'; expected an inline table"
+     r" \{cutoff, order, zero_phase \(optional\)\}"),
+    ("p = 5.0", "p = 5.0\nq_filter = 3.0", r"\[\[design\]\] 'P' \(PType\) q_filter: expected an inline table .*; found 3\.0"),
+    ("p = 5.0", "p = 5.0\nq_filter = {cutoff = -20.0, order = 2}", r"PType: q_filter cutoff \(Hz\) must be > 0; got -20\.0"),
+    # the plants the design is verified on, and the controller
+    ("[sampling]", "[true_plant]\ndt = 0.01\n\n[sampling]",
+     r"\[true_plant\] needs A, B, C \(state space\) or num, den \(transfer function\); found \['dt'\]"),
+    ("[sampling]", "[true_plant]\nnum = [30.0]\nden = [1.0, 12.0, 20.0]\n\n[sampling]",
+     r"\[sources\]: every number needs its source.*missing for: true_plant\.num, true_plant\.den$"),
+    ("[sampling]", '[[plant_set]]\nnum = [30.0]\nden = [1.0, 12.0, 20.0]\n\n[sampling]',
+     r"\[\[plant_set\]\] #1 name: missing; expected a non-empty string"),
+    ('"design" = "assumed"', '"design" = "assumed"\n"plant_set" = "assumed"\n\n[[plant_set]]\nname = "heavy"\n'
+                             'num = [[30.0], [1.0]]\nden = [1.0, 12.0, 20.0]',
+     r"\[\[plant_set\]\] 'heavy': has 1 input\(s\) and 2 output\(s\); the model \[plant\] has 1 and 1"),
+    ("[sampling]", '[[plant_set]]\nname = "a"\nnum = [30.0]\nden = [1.0, 12.0, 20.0]\nfoo = 1\n\n[sampling]',
+     r"\[\[plant_set\]\] 'a': unknown key 'foo'; expected one of \['den', 'dt', 'name', 'num'\]"),
+    ("[sampling]", '[controller]\nkind = "PI"\nkp = 1.0\n\n[sampling]',
+     r"\[controller\] kind: expected 'PID' \(or no kind: num, den or A, B, C\); found 'PI' \(str\)"),
+    ("[sampling]", '[controller]\nkind = "PID"\nkp = 1.0\nlearn_at = "output"\n\n[sampling]',
+     r"\[controller\] learn_at: expected one of 'input', 'reference'; found 'output' \(str\)"),
+    ("[sampling]", '[controller]\nkp = 1.0\n\n[sampling]', r'\[controller\] needs num, den or A, B, C .*or kind = "PID"'),
+    ("[sampling]", '[controller]\nkind = "PID"\nkp = 1.0\n\n[sampling]',
+     r"\[sources\]: every number needs its source.*missing for: controller\.kp$"),
     ('kind = "PType"\np = 5.0', 'kind = "NormOptimal"\nRr = 1.0',
      r"\[\[design\]\] 'P' \(NormOptimal\): unknown key 'Rr' for a NormOptimal; expected one of \[.*'R'"),
     ("p = 5.0", 'p = "five"', r"\[\[design\]\] 'P' \(PType\) p: expected a finite number.*; found 'five' \(str\)"),
@@ -265,8 +290,19 @@ def test_schema_design_entries_are_discriminated_on_kind():
     assert items["discriminator"]["propertyName"] == "kind"
     assert sorted(items["discriminator"]["mapping"]) == design_kinds()
     ptype = json_schema()["$defs"]["PTypeDesign"]
-    assert set(ptype["properties"]) == {"name", "kind", "p"} and ptype["additionalProperties"] is False
+    assert set(ptype["properties"]) == {"name", "kind", "p", "q_filter"} and ptype["additionalProperties"] is False
     assert ptype["properties"]["p"]["default"] == 1.0  # PType(gain=1.0)'s default, from the signature
+    # q_filter: LearningFilter | QFilterSpec | None keeps the TypedDict of TOML types, an inline table
+    (table,) = [json_schema()["$defs"][b["$ref"].rsplit("/", 1)[1]] for b in ptype["properties"]["q_filter"]["anyOf"]
+                if "$ref" in b]
+    assert table["type"] == "object" and table["additionalProperties"] is False
+    assert set(table["properties"]) == {"cutoff", "order", "zero_phase"} and sorted(table["required"]) == ["cutoff", "order"]
+
+
+def test_the_verification_plants_and_the_controller_are_in_the_schema():
+    props = json_schema()["properties"]
+    assert {"true_plant", "plant_set", "controller"} <= set(props)
+    assert props["plant_set"]["type"] == "array"
 
 
 def test_readme_design_table_is_what_the_registry_generates(capsys):
