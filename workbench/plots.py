@@ -41,12 +41,15 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from .simulation.trials import History
 
 __all__ = [
-    "END_FRACTION", "criterion_response", "error_norms", "html", "inputs", "nyquist", "summary", "tracking",
+    "END_FRACTION", "FLOOR_OF_AXIS", "criterion_response", "error_norms", "html", "inputs", "nyquist", "summary", "tracking",
 ]
 
 #: The last fraction of the trial over which :func:`inputs` shows :math:`\max |u_k|` (the "end"): the tail
 #: that the input-growth warning of :func:`workbench.simulation.trials.input_growth` watches (5 %).
 END_FRACTION = 0.05
+
+#: The lowest value the log axis of :func:`criterion_response` shows (the plotted data keep every value).
+FLOOR_OF_AXIS = 1e-4
 
 
 # ---------------------------------------------------------------------------- argument handling
@@ -114,6 +117,14 @@ def _max_input(h: History) -> np.ndarray:
     return mx if mx.size == h.n_trials else np.max(np.abs(h.u), axis=(1, 2))
 
 
+def _legend(ax) -> None:
+    """A small legend, outside the axes (to the right) when it has many entries."""
+    if len(ax.get_legend_handles_labels()[1]) > 4:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    else:
+        ax.legend(fontsize=7)
+
+
 # ---------------------------------------------------------------------------- trials
 def error_norms(histories: Any, norm: str = "l2", floors: Any = None, title: str | None = None) -> Figure:
     r"""The error norm per trial, log axis, for one or several histories together.
@@ -167,7 +178,7 @@ def error_norms(histories: Any, norm: str = "l2", floors: Any = None, title: str
         ax.axhline(f, ls=":", color=color, lw=1.2, label=f"floor of {label}")
     ax.set(xlabel="trial k", ylabel=r"$\|e_k\|_2$" if norm == "l2" else r"$\max_i |e_k(i)|$",
            title=title or "Error per trial")
-    ax.legend(fontsize=7)
+    _legend(ax)
     return fig
 
 
@@ -434,6 +445,9 @@ def criterion_response(plants: Any, H: Any, q_filter: Any = None, w: Any = None,
     ax.axhline(1.0, color="k", lw=0.8, label="1")
     ax.set_xscale("log" if np.all(w > 0) else "linear")
     ax.set_yscale("log")
+    low = min(float(np.min(line.get_ydata())) for line in ax.get_lines())
+    if low < FLOOR_OF_AXIS:  # a Q-filter's zero at the Nyquist frequency would stretch the axis to 1e-70
+        ax.set_ylim(bottom=FLOOR_OF_AXIS)
     ax.set(xlabel="f (Hz)", ylabel="|Q (1 - H G)|" if q_filter is not None else "|1 - H G|",
            title=title or ("Q-filtered learning criterion" if q_filter is not None else "Learning criterion"))
     ax.legend(fontsize=7)
