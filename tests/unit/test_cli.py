@@ -4,6 +4,7 @@ checked against independent computations, exit codes as documented."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -150,7 +151,7 @@ def test_every_shipped_problem_checks(capsys):
     for name in known_problems():
         if name == "suzuki_arm":
             continue  # a few seconds of Bezout fits; its report test covers the same criteria
-        rc, out, err = run(capsys, "check", name, "--json")
+        rc, out, err = run(capsys, "check", name, "--json", "--no-run")  # the criteria; the runs are tested below
         assert rc == EXIT_OK, (name, err)
         rows = json.loads(out)["rows"]
         assert rows, name
@@ -180,3 +181,135 @@ def test_with_overrides_parses_the_modified_problem_again(small):
 def test_run_refuses_a_non_positive_trial_count(capsys, small):
     rc, _, err = run(capsys, "run", str(small), "--trials", "0")
     assert rc == EXIT_INPUT and "--trials must be a positive integer; got 0" in err
+
+
+# --------------------------------------------------------------------------- verdicts, true plants, max |u|
+VERIFIED = SMALL.replace("[sampling]", """[true_plant]
+num = [30.0]
+den = [1.0, 12.0, 20.0]
+
+[sampling]""").replace('"design" = "assumed"', '"design" = "assumed"\n"true_plant" = "assumed: 50 % more gain"')
+
+
+@pytest.fixture
+def verified(tmp_path):
+    p = tmp_path / "verified.toml"
+    p.write_text(VERIFIED)
+    return p
+
+
+def test_check_shows_the_verdicts_the_tolerance_and_max_input(capsys, verified):
+    from workbench.verdict import MARGIN
+
+    rc, out, err = run(capsys, "check", str(verified))
+    assert rc == EXIT_OK, err
+    header = out.splitlines()[0].split()
+    assert header[:4] == ["design", "T", "N", "plant"] and {"asymptotic", "monotone", "|u|"} <= set(header)
+    assert f"marginal when |value - 1| <= {MARGIN:g}" in out
+    rc, out, _ = run(capsys, "check", str(verified), "--json")
+    rows = json.loads(out)["rows"]
+    assert [(r["design"], r["plant"]) for r in rows] == [("P", "model"), ("P", "true plant"), ("NOILC", "model"),
+                                                         ("NOILC", "true plant")]
+    # u_1 = 0, u_2 = p e_1 = p y_d (P-type on the lifted pairing), and the peak only grows from there for p = 5
+    t = (np.arange(100) + 1) * 0.01
+    p_true = next(r for r in rows if r["design"] == "P" and r["plant"] == "true plant")
+    assert p_true["max_input"] >= 5.0 * np.max(np.abs(t)) - 1e-12
+    for r in rows:
+        assert r["asymptotic"] in ("converges", "marginal", "fails") and r["tolerance"] == MARGIN and r["reason"]
+    rc, out, _ = run(capsys, "check", str(verified), "--json", "--no-run")
+    assert all("max_input" not in r for r in json.loads(out)["rows"])
+
+
+def test_run_runs_on_the_true_plant_and_shows_max_input_per_trial(capsys, verified):
+    rc, out, err = run(capsys, "run", str(verified), "--trials", "3", "--json", "--design", "P")
+    assert rc == EXIT_OK, err
+    (r,) = json.loads(out)["runs"]
+    assert (r["plant"], r["designed_on"], r["on_model"]) == ("true plant", "model", False)
+    t = (np.arange(100) + 1) * 0.01
+    np.testing.assert_allclose(r["max_input"][:2], [0.0, 5.0 * np.max(t)], rtol=1e-12)  # u_1 = 0, u_2 = p y_d
+    assert r["plant_runs"] == [1, 1, 1]
+    rc, out, _ = run(capsys, "run", str(verified), "--trials", "2", "--design", "P")
+    assert "on 'true plant', designed on the model" in out and "max |u|" in out
+    rc, out, _ = run(capsys, "run", str(verified), "--trials", "2", "--design", "P", "--plant", "model", "--json")
+    assert json.loads(out)["runs"][0]["on_model"] is True
+    rc, _, err = run(capsys, "run", str(verified), "--plant", "mars")
+    assert rc == EXIT_INPUT and "--plant 'mars': not a plant of the problem; plants: model, true plant" in err
+
+
+# --------------------------------------------------------------------------- step
+def _write_csv(path, header, columns):
+    rows = [",".join(header)] + [",".join(repr(float(v)) for v in row) for row in zip(*columns, strict=True)]
+    path.write_text("\n".join(rows) + "\n")
+
+
+def _recorded_trial(small, design="P"):
+    """u_k and e_k of trial 3 of a run of the model (what the hardware would have recorded)."""
+    from workbench.designs import design_cases, run_case
+    from workbench.problems import load_problem
+
+    (case,) = design_cases(load_problem(small), design=design)
+    h = run_case(case, 3)
+    return case, h.u[2], h.e[2]
+
+
+@pytest.mark.parametrize("design", ["P", "NOILC"])
+def test_step_from_csv_equals_the_api_update(capsys, small, tmp_path, design):
+    case, u, e = _recorded_trial(small, design)
+    _write_csv(tmp_path / "u.csv", ["t", "torque"], [case.lifted.t_input, u[:, 0]])
+    _write_csv(tmp_path / "e.csv", ["angle error"], [e[:, 0]])
+    out = tmp_path / "out" / "u_next.csv"
+    rc, _, err = run(capsys, "step", str(small), "--design", design, "--input", str(tmp_path / "u.csv"),
+                     "--error", str(tmp_path / "e.csv"), "--out", str(out), "--quiet")
+    assert rc == EXIT_OK, err
+    lines = out.read_text().splitlines()
+    assert lines[0] == "t,torque"
+    got = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    np.testing.assert_allclose(got[:, 0], case.lifted.t_input, rtol=0, atol=0)
+    np.testing.assert_allclose(got[:, 1:], case.operator.update(u, e), rtol=0, atol=1e-12)
+    # NPZ in and out
+    np.savez(tmp_path / "trial.npz", u=u, e=e)
+    rc, _, err = run(capsys, "step", str(small), "--design", design, "--input", str(tmp_path / "trial.npz"),
+                     "--error", str(tmp_path / "trial.npz"), "--out", str(tmp_path / "next.npz"), "--quiet")
+    assert rc == EXIT_OK, err
+    with np.load(tmp_path / "next.npz") as data:
+        np.testing.assert_allclose(data["u"], case.operator.update(u, e), rtol=0, atol=1e-12)
+
+
+def test_step_enforces_the_designs_bounds(capsys, tmp_path):
+    text = SMALL.replace('R = 1e-6\n', 'R = 1e-6\nbounds = [-0.2, 0.2]\n', 1)
+    path = tmp_path / "bounded.toml"
+    path.write_text(text)
+    case, u, e = _recorded_trial(path, "NOILC")
+    _write_csv(tmp_path / "u.csv", ["u"], [u[:, 0]])
+    _write_csv(tmp_path / "e.csv", ["e"], [10.0 * e[:, 0]])  # a large error: the unconstrained step would leave the bounds
+    rc, _, err = run(capsys, "step", str(path), "--design", "NOILC", "--input", str(tmp_path / "u.csv"), "--error",
+                     str(tmp_path / "e.csv"), "--out", str(tmp_path / "n.csv"), "--quiet")
+    assert rc == EXIT_OK, err
+    got = np.array([float(line.split(",")[1]) for line in (tmp_path / "n.csv").read_text().splitlines()[1:]])
+    assert np.max(np.abs(got)) <= 0.2 + 1e-7 and np.max(np.abs(got)) > 0.19  # on the bound, not beyond it
+
+
+@pytest.mark.parametrize("content, words", [
+    ("u,v\n" + "1.0,2.0\n" * 100, r"u\.csv: 2 channel column\(s\) \['u', 'v'\]; the design's trial has 1 input"),
+    ("u\n" + "1.0\n" * 99, r"u\.csv: 99 samples; the design's trial has N = 100"),
+    ("u\n" + "1.0\n" * 50 + "one\n" + "1.0\n" * 49, r"u\.csv line 52 column 'u': not a number: 'one'"),
+    ("u\n" + "1.0\n" * 50 + "nan\n" + "1.0\n" * 49, r"u\.csv column 'u': sample 51 is nan"),
+    ("1.0\n" * 100, r"u\.csv: the first row must be a header"),
+    ("t,u\n" + "".join(f"{0.02 * i!r},1.0\n" for i in range(100)), r"u\.csv column 't': the times must be the trial's grid"),
+], ids=["columns", "samples", "not-a-number", "nan", "no-header", "period"])
+def test_step_refuses_bad_files_naming_the_file_and_column(capsys, small, tmp_path, content, words):
+    (tmp_path / "u.csv").write_text(content)
+    _write_csv(tmp_path / "e.csv", ["e"], [np.zeros(100)])
+    out = tmp_path / "n.csv"
+    rc, _, err = run(capsys, "step", str(small), "--design", "P", "--input", str(tmp_path / "u.csv"), "--error",
+                     str(tmp_path / "e.csv"), "--out", str(out))
+    assert rc == EXIT_INPUT and re.search(words, err), err
+    assert not out.exists()  # nothing written
+
+
+def test_step_refuses_a_missing_npz_array(capsys, small, tmp_path):
+    np.savez(tmp_path / "t.npz", u=np.zeros((100, 1)))
+    rc, _, err = run(capsys, "step", str(small), "--design", "P", "--input", str(tmp_path / "t.npz"), "--error",
+                     str(tmp_path / "t.npz"), "--out", str(tmp_path / "n.csv"))
+    assert rc == EXIT_INPUT and "t.npz: no array 'e' (arrays: u)" in err
+

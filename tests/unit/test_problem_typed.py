@@ -17,6 +17,7 @@ from workbench.lifted import lift
 from workbench.operators import NormOptimal, PDType, PType
 from workbench.operators.filter import FilterOperator
 from workbench.problems import DEFAULT_N_TRIALS, ProblemError, load_problem
+from workbench.verdict import MARGIN
 
 BASE = """
 [problem]
@@ -204,7 +205,8 @@ def test_check_case_reads_the_tags_against_closed_forms(tmp_path):
     prob = load(tmp_path)
     rows = {r["design"]: r for r in map(designs.check_case, designs.design_cases(prob, T=0.01))}
     assert all(list(r)[:8] == ["design", "kind", "T", "N", "criterion", "spectral_radius", "induced_norm", "converges"]
-               for r in rows.values())
+               for r in rows.values())  # the old keys first, in their order
+    assert all(set(designs.CHECK_KEYS) <= set(r) for r in rows.values())
     h = zoh_markov(0.01, 201)  # h[0] = 0: relative degree one, g1 = h[1]
     numd, dend, _ = sig.cont2discrete(([20.0], [1.0, 12.0, 20.0]), 0.01, method="zoh")
     numd = numd.ravel()
@@ -215,7 +217,11 @@ def test_check_case_reads_the_tags_against_closed_forms(tmp_path):
     np.testing.assert_allclose(p["criterion"], np.max(np.abs(1 - 5.0 * z * G)), rtol=1e-6)  # H(z) = p z
     Gl = sla.toeplitz(h[1:201], np.zeros(200))  # the lifted G: g_(i-j+1) below the diagonal
     np.testing.assert_allclose(p["induced_norm"], np.linalg.norm(np.eye(200) - 5.0 * Gl, 2), rtol=1e-9)
-    assert p["converges"] is (p["criterion"] < 1 and p["induced_norm"] < 1)
+    # the verdicts: the spectral radius decides asymptotic convergence, the induced norm monotone convergence
+    assert p["asymptotic"] == ("converges" if p["spectral_radius"] < 1 - MARGIN else "fails")
+    assert p["monotone"] == ("converges" if p["induced_norm"] < 1 - MARGIN else "fails")
+    assert p["converges"] is (p["asymptotic"] == "converges") and p["tolerance"] == MARGIN and p["plant"] == "model"
+    assert f"spectral radius {p['spectral_radius']:.6g}" in p["reason"]
     # NormOptimal (unconstrained): linear, no learning filter -> the lifted criteria only
     assert rows["NOILC"]["criterion"] is None and rows["NOILC"]["induced_norm"] < 1 and rows["NOILC"]["converges"]
     # a constrained law: neither criterion applies
@@ -224,3 +230,102 @@ def test_check_case_reads_the_tags_against_closed_forms(tmp_path):
     row = designs.check_case(case)
     assert not case.operator.tags().linear
     assert (row["criterion"], row["spectral_radius"], row["induced_norm"], row["converges"]) == (None, None, None, None)
+
+
+# --------------------------------------------------------------------------- model, true plants, the controller
+VERIFY = BASE.replace('[sampling]\nT = [0.01, 0.002]', '[sampling]\nT = 0.01').replace('[[design]]\nname = "P"', """[true_plant]
+num = [30.0]
+den = [1.0, 12.0, 20.0]
+
+[[plant_set]]
+name = "light"
+num = [14.0]
+den = [1.0, 12.0, 20.0]
+
+[[plant_set]]
+name = "heavy"
+A = [[0.0, 1.0], [-20.0, -12.0]]
+B = [[0.0], [1.0]]
+C = [[36.0, 0.0]]
+
+[[design]]
+name = "P\"""", 1).replace('"design" = "assumed"', '"design" = "assumed"\n"true_plant" = "assumed"\n"plant_set" = "assumed"')
+
+
+def _zoh(num, den, T=0.01):
+    n, d, _ = sig.cont2discrete((num, den), T, method="zoh")
+    return n.ravel(), d
+
+
+def _p_criterion(num, den, p=5.0, T=0.01):
+    """sup |1 - p z G(z)| of a ZOH-sampled G on a dense grid (numpy, from scipy's sampled polynomials)."""
+    n, d = _zoh(num, den, T)
+    z = np.exp(1j * np.linspace(0, np.pi, 200001))
+    return np.max(np.abs(1 - p * z * np.polyval(n, z) / np.polyval(d, z)))
+
+
+def test_verification_plants_are_sampled_and_named(tmp_path):
+    prob = load(tmp_path, VERIFY)
+    vs = prob.verification_plants(0.01)
+    assert [(v.role, v.name) for v in vs] == [("true", "true plant"), ("set", "light"), ("set", "heavy")]
+    for v, (num, den) in zip(vs, [([30.0], [1, 12, 20]), ([14.0], [1, 12, 20]), ([36.0], [1, 12, 20])], strict=True):
+        n, d = _zoh(num, den)
+        w = np.linspace(1.0, 300.0, 7)
+        z = np.exp(1j * w * 0.01)
+        np.testing.assert_allclose(v.plant.frequency_response(w)[:, 0, 0], np.polyval(n, z) / np.polyval(d, z), rtol=1e-9)
+    assert [p.name for p in prob.true_plants(0.01)] == ["true plant", "light", "heavy"]
+
+
+def test_check_problem_on_the_model_each_true_plant_and_the_worst_of_the_set(tmp_path):
+    prob = load(tmp_path, VERIFY)
+    rows = [r for r in designs.check_problem(prob, run=False) if r["design"] == "P"]
+    by_plant = {r["plant"]: r for r in rows}
+    assert list(by_plant) == ["model", "true plant", "light", "heavy", "worst of the set (2)"]
+    crit = {"model": _p_criterion([20.0], [1, 12, 20]), "true plant": _p_criterion([30.0], [1, 12, 20]),
+            "light": _p_criterion([14.0], [1, 12, 20]), "heavy": _p_criterion([36.0], [1, 12, 20])}
+    for name, c in crit.items():
+        np.testing.assert_allclose(by_plant[name]["criterion"], c, rtol=1e-6)
+    worst = by_plant["worst of the set (2)"]
+    np.testing.assert_allclose(worst["criterion"], max(crit["light"], crit["heavy"]), rtol=1e-6)
+    # the law is designed on the model: on every plant the lifted map's diagonal is 1 - p g1 of THAT plant
+    for name, num in [("model", 20.0), ("true plant", 30.0), ("heavy", 36.0)]:
+        n, _ = _zoh([num], [1, 12, 20])
+        np.testing.assert_allclose(by_plant[name]["spectral_radius"], abs(1 - 5.0 * n[1]), rtol=1e-9)
+    assert worst["spectral_radius"] == max(by_plant["light"]["spectral_radius"], by_plant["heavy"]["spectral_radius"])
+    assert worst["asymptotic"] in ("converges", "marginal", "fails") and worst["reason"]
+
+
+def test_check_problem_with_a_run_gives_max_input(tmp_path):
+    prob = load(tmp_path, VERIFY.replace('[[design]]\nname = "PD"', '[[design]]\nname = "PD0"', 1))
+    rows = designs.check_problem(prob, design="NOILC")
+    model = next(r for r in rows if r["plant"] == "model")
+    (case,) = designs.design_cases(prob, design="NOILC")
+    h = designs.run_case(case, prob.n_trials)
+    np.testing.assert_allclose(model["max_input"], np.max(np.abs(h.u)), rtol=1e-12)
+    assert model["input_growth"] is False and model["diverged_at"] is None
+
+
+PID_LOOP = BASE.replace('[sampling]\nT = [0.01, 0.002]', """[controller]
+kind = "PID"
+kp = 2.0
+ki = 1.0
+learn_at = "reference"
+
+[sampling]
+T = 0.01""").replace('"design" = "assumed"', '"design" = "assumed"\n"controller" = "assumed"')
+
+
+def test_a_controller_closes_the_loop_around_the_model(tmp_path):
+    """learn_at = "reference": y = G C / (1 + G C) v, sampled as a whole with a zero-order hold; against
+    python-control's feedback and c2d."""
+    import control as ct
+
+    prob = load(tmp_path, PID_LOOP)
+    loop = prob.sampled_plant(0.01)
+    G = ct.tf([20.0], [1.0, 12.0, 20.0])
+    C = ct.tf([2.0, 1.0], [1.0, 0.0])
+    ref = ct.c2d(ct.feedback(G * C, 1), 0.01, method="zoh")
+    w = np.linspace(0.5, 300.0, 9)
+    np.testing.assert_allclose(loop.frequency_response(w)[:, 0, 0], ref(np.exp(1j * w * 0.01)), rtol=1e-8)
+    assert loop.learn_at == "reference" and loop.dt == 0.01
+
