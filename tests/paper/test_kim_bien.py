@@ -122,7 +122,8 @@ def test_discrete_literal_gains_converge_asymptotically_but_not_monotonically():
     lc = wb.lifted_criteria(lifted.G, *op.lifted_matrices())
     np.testing.assert_allclose(lc.spectral_radius, 0.3, rtol=1e-12)
     assert lc.induced_norm > 10
-    hist = wb.run_trials(lifted, op, ref_fn, 4)
+    with pytest.warns(wb.exceptions.InputGrowthWarning):  # the transient grows the input at the trial's end
+        hist = wb.run_trials(lifted, op, ref_fn, 4)
     assert hist.iae[3, 0] > 100 * hist.iae[0, 0]  # transient growth
 
 
