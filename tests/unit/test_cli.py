@@ -313,3 +313,24 @@ def test_step_refuses_a_missing_npz_array(capsys, small, tmp_path):
                      str(tmp_path / "t.npz"), "--out", str(tmp_path / "n.csv"))
     assert rc == EXIT_INPUT and "t.npz: no array 'e' (arrays: u)" in err
 
+
+
+def test_step_of_a_two_trial_law_reads_the_previous_error(capsys, tmp_path):
+    text = SMALL.replace('[[design]]\nname = "NOILC"', '[[design]]\nname = "KB"\nkind = "KimBien"\ngamma = 0.5\n'
+                         'phi = 0.3\ntheta = 0.2\n\n[[design]]\nname = "NOILC"', 1)
+    path = tmp_path / "kb.toml"
+    path.write_text(text)
+    from workbench.designs import design_cases
+
+    (case,) = design_cases(__import__("workbench").problems.load_problem(path), design="KB")
+    rng = np.random.default_rng(3)
+    u, e, e_prev = rng.standard_normal((100, 1)), rng.standard_normal((100, 1)), rng.standard_normal((100, 1))
+    for name, v in (("u", u), ("e", e), ("ep", e_prev)):
+        _write_csv(tmp_path / f"{name}.csv", [name], [v[:, 0]])
+    rc, _, err = run(capsys, "step", str(path), "--design", "KB", "--input", str(tmp_path / "u.csv"), "--error",
+                     str(tmp_path / "e.csv"), "--previous-error", str(tmp_path / "ep.csv"), "--out", str(tmp_path / "n.csv"),
+                     "--quiet")
+    assert rc == EXIT_OK, err
+    got = np.array([float(line.split(",")[1]) for line in (tmp_path / "n.csv").read_text().splitlines()[1:]])
+    np.testing.assert_allclose(got, case.operator.update(u, e, history=[e_prev])[:, 0], rtol=0, atol=1e-12)
+    assert np.max(np.abs(got - case.operator.update(u, e)[:, 0])) > 1e-3  # the previous error counts

@@ -329,3 +329,44 @@ def test_a_controller_closes_the_loop_around_the_model(tmp_path):
     np.testing.assert_allclose(loop.frequency_response(w)[:, 0, 0], ref(np.exp(1j * w * 0.01)), rtol=1e-8)
     assert loop.learn_at == "reference" and loop.dt == 0.01
 
+
+
+FIR = """
+[problem]
+name = "fir"
+
+[plant]
+num = [0.01]
+den = [1.0, -0.99]
+dt = 0.01
+
+[trial]
+N = 200
+
+[reference]
+kind = "step"
+
+[[design]]
+name = "2-lead FIR"
+kind = "Filter"
+num = [17.0, 66.17, -82.17]
+den = [1.0]
+
+[sources]
+"plant" = "assumed"
+"trial" = "assumed"
+"reference" = "assumed"
+"design" = "assumed: (z - 0.99)(0.17 z + 0.83) / 0.01"
+"""
+
+
+def test_check_case_shows_a_converging_two_lead_fir_as_converging(tmp_path):
+    """H G = 0.17 z + 0.83 on b/(z - a): the criterion is 2 * 0.17 (closed form) < 1, the finite trial's induced
+    norm exceeds 1 (the non-causal filter truncated at the trial's end) and the spectral radius is below 1: the
+    row says converges (the old all-bounds-below-1 rule said it fails) and not monotone, with the reason why."""
+    (case,) = designs.design_cases(load(tmp_path, FIR))
+    row = designs.check_case(case)
+    np.testing.assert_allclose(row["criterion"], 0.34, rtol=1e-8)
+    assert row["induced_norm"] > 1.1 and row["spectral_radius"] < 0.4
+    assert (row["asymptotic"], row["monotone"], row["converges"]) == ("converges", "fails", True)
+    assert "does not bound the induced norm of a non-causal law" in row["reason"]
