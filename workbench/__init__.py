@@ -33,11 +33,13 @@ learning_criterion    Suzuki et al.'s sup |1 - H G| < 1, exact (H-infinity) or o
 lifted_criteria       spectral radius and induced norm of the lifted trial-to-trial map
 q_floor               the limit error of a law with a Q-filter (nonzero when Q != 1)
 kim_bien_conditions   Kim and Bien's ||I - Gamma C B|| < 1 and the two-trial recursion
+Verdict, MARGIN       converges | marginal | fails, within MARGIN of 1 (``verdict``), with the reason
 
 Running trials (``simulation``)
 -------------------------------
 run_trials            the learning loop with disturbances, noise and divergence detection
-History               what happened: inputs, outputs, errors and their norms per trial
+History               what happened: inputs, outputs, errors, max |u|, plant runs, which plant ran
+plots                 figures (matplotlib Figures): error norms, tracking, inputs, |Q(1 - HG)|, Nyquist
 
 Nonminimum-phase plants and identification
 ------------------------------------------
@@ -56,7 +58,7 @@ simulation.learn_on_arm             per-joint laws on the arm; ``GaussNewtonILC`
 Problems, designs, reports and the command line
 -----------------------------------------------
 designs                   build, check and run the [[design]] entries of a problem file
-cli                       ``workbench list | check | run | report | sweep`` (``python -m workbench``)
+cli                       ``workbench list | check | run | step | report | sweep | schema``
 sweeps.sweep              a sweep on a local pool or a Dask cluster
 problems.load_problem     a problem file (TOML) with the source of every value
 reporting.Report          report.md, figures and numbers.json with solver versions
@@ -72,7 +74,8 @@ from ._version import __version__ as __version__
 # ``import workbench`` does not pull in casadi, cvxpy, scipy.signal, matplotlib or python-control.
 _LAZY = {
     # submodules
-    "convex": "", "exceptions": "", "operators": "", "signals": "", "stability": "",
+    "convex": "", "exceptions": "", "operators": "", "plots": "", "signals": "", "stability": "", "verdict": "",
+    "Verdict": "verdict", "MARGIN": "verdict", "InputGrowthWarning": "exceptions",
     # plants and trials
     "Plant": "plants", "PlantZeros": "plants", "as_plant": "plants",
     "ClosedLoop": "loops", "PID": "loops",
@@ -102,13 +105,14 @@ _LAZY = {
 __getattr__, __dir__ = _attach(__name__, _LAZY)
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
-    from . import convex, exceptions, operators, signals, stability
+    from . import convex, exceptions, operators, plots, signals, stability, verdict
     from .convex import Bounds, InputBounds, KKTCertificate
     from .exceptions import (
         DimensionError,
         ImproperError,
         InaccurateSolutionWarning,
         InfeasibleError,
+        InputGrowthWarning,
         LearningDivergenceWarning,
         NonFiniteError,
         NotDesignedError,
@@ -146,8 +150,10 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .plants import Plant, PlantZeros, as_plant
     from .simulation import History, run_trials
     from .stability import kim_bien_conditions, learning_criterion, lifted_criteria, q_floor
+    from .verdict import MARGIN, Verdict
 
 __all__ = [
+    "MARGIN", "Verdict", "InputGrowthWarning", "plots", "verdict",
     "NonlinearPlant", "NonlinearTrial",
     "ClosedLoop", "PID", "as_plant",
     "Gradient", "ModelFree", "QFilterSpec", "q_floor",

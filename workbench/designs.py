@@ -158,9 +158,11 @@ def check_case(case: DesignCase, history: History | None = None, tolerance: floa
     The row (:data:`CHECK_KEYS`): ``asymptotic`` and ``monotone`` are the verdicts' states
     (:func:`workbench.verdict.asymptotic_verdict`, :func:`~workbench.verdict.monotone_verdict`), ``reason``
     both in words, ``tolerance`` their margin; ``converges`` is the asymptotic verdict as True / False, None
-    when marginal or when no criterion applies (a constrained law: its theory is the monotone decrease on
-    the model). ``plant`` is ``"model"`` or the true plant's name. With ``history`` (a run of this case),
-    ``max_input`` is the largest :math:`|u|` over its trials and ``input_growth`` whether it grew at the end.
+    when marginal or when no criterion applies (a law that is neither linear nor a filter: a constrained
+    NOILC, whose theory is the monotone decrease on the model; Gradient with the steepest-descent step;
+    ModelFree, whose update is measured on the plant). ``plant`` is ``"model"`` or the true plant's name.
+    With ``history`` (a run of this case), ``max_input`` is the largest :math:`|u|` over its trials and
+    ``input_growth`` whether it grew at the end.
     """
     row: dict[str, Any] = {"design": case.name, "kind": case.kind, "T": case.T, "N": case.lifted.N,
                            "criterion": None, "spectral_radius": None, "induced_norm": None, "converges": None,

@@ -87,6 +87,12 @@ class CriterionResult:
     method: str
     q_filtered: bool = False
 
+    def _repr_html_(self) -> str:
+        """A small escaped HTML table of the result for notebooks (:func:`workbench.plots.html`)."""
+        from .plots import html
+
+        return html(self)
+
     def __repr__(self) -> str:
         verdict = "satisfied" if self.satisfied else "NOT satisfied"
         what = "sup |Q(1 - HG)|" if self.q_filtered else "sup"

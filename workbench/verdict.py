@@ -65,6 +65,12 @@ class Verdict:
     criterion: str
     reason: str
 
+    def _repr_html_(self) -> str:
+        """A small escaped HTML table of the result for notebooks (:func:`workbench.plots.html`)."""
+        from .plots import html
+
+        return html(self)
+
     @property
     def converges(self) -> bool | None:
         """True (``converges``), False (``fails``) or None (``marginal``: undecided within the tolerance)."""
@@ -237,5 +243,6 @@ def combined_reason(asymptotic: Verdict | None, monotone: Verdict | None) -> str
             and monotone.state == "fails":
         parts.append("the error converges after a transient growth")
     return "; ".join(parts) if parts else ("no criterion applies: the law is neither linear in the error nor a"
-                                           " learning filter (e.g. constrained, or a step that depends on the error);"
+                                           " learning filter (constrained, a step that depends on the error, or an"
+                                           " update measured on the plant);"
                                            " run shows its trials")

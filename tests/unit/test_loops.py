@@ -426,3 +426,24 @@ class TestErrorsAndFacts:
         )
         renamed = loop.with_name("m")
         assert isinstance(renamed, ClosedLoop) and renamed.name == "m" and renamed.allclose(loop)
+
+
+def test_laws_take_a_python_control_model():
+    """A law's ``model`` may be a python-control system: the same design as with the Plant."""
+    import control
+
+    import workbench as wb
+
+    tf = control.tf([0.2], [1.0, -0.7], 0.01)
+    model = wb.Plant.from_control(tf)
+    trial = wb.lift(wb.Plant.from_tf([0.25], [1.0, -0.65], dt=0.01), 40)
+    e = np.linspace(0.0, 1.0, 40)[:, None]
+    for law in (wb.ModelInverse, wb.PositionInverse):
+        a = law(model=tf).design(trial).update(np.zeros((40, 1)), e)
+        b = law(model=model).design(trial).update(np.zeros((40, 1)), e)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+    # the exact inverse of the model: G_model @ du = e on the model's lifted matrix
+    du = wb.ModelInverse(model=tf).design(trial).update(np.zeros((40, 1)), e)
+    np.testing.assert_allclose(wb.lift(model, 40).G @ du[:, 0], e[:, 0], rtol=1e-10, atol=1e-12)
+    with pytest.raises(wb.exceptions.ArgumentTypeError, match="python-control"):
+        wb.ModelInverse(model="servo")

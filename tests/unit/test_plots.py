@@ -184,3 +184,22 @@ def test_summary_and_html_are_concise_and_state_the_numbers(histories):
     assert "a &lt;b&gt;" in page and f"{crit.value:.4g}" in page and page.startswith("<table>")
     with pytest.raises(ArgumentTypeError, match="plots.summary: obj must be"):
         plots.summary(3.0)
+
+
+def test_notebook_views_are_escaped_and_show_the_numbers():
+    """``_repr_html_`` of History, CriterionResult and Verdict: the computed numbers, names escaped."""
+    import numpy as np
+
+    import workbench as wb
+    from workbench.verdict import asymptotic_verdict
+
+    p = wb.Plant.from_ss([[0.5]], [[1.0]], [[1.0]], dt=0.1, name="<b>servo</b>")
+    trial = wb.lift(p, 20)
+    h = wb.run_trials(trial, wb.PType(0.5), np.ones((20, 1)), 3)
+    page = h._repr_html_()
+    assert "<b>servo</b>" not in page and "&lt;b&gt;servo&lt;/b&gt;" in page
+    assert "<table>" in page and str(h.n_trials) in page
+    crit = wb.learning_criterion(p, wb.PType(0.5).design(trial).filter_)
+    assert f"{crit.value:.4g}" in crit._repr_html_()
+    v = asymptotic_verdict(spectral_radius=1.0 - 1e-15)
+    assert v.state == "marginal" and "marginal" in v._repr_html_()

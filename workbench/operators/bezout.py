@@ -34,7 +34,7 @@ from .._validation import positive_int
 from ..exceptions import ArgumentTypeError, DimensionError, NonFiniteError, OutOfRangeError, TimeDomainError
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
-from ..plants import Plant
+from ..plants import Plant, as_plant, is_plant_like
 from .base import FilterLaw
 from .registry import register
 
@@ -275,8 +275,9 @@ def optimal_bezout_operator(
 
 
 def _check_model(owner: str, model: object) -> None:
-    if model is not None and not isinstance(model, Plant):
-        raise ArgumentTypeError(f"{owner}: model must be a Plant or None (the trial's plant); got {type(model).__name__}")
+    if model is not None and not is_plant_like(model):
+        raise ArgumentTypeError(f"{owner}: model must be a Plant, a python-control LTI system or None (the trial's"
+                                f" plant); got {type(model).__name__}")
 
 
 def _check_name(owner: str, name: object) -> None:
@@ -294,7 +295,7 @@ class _PositionVelocityOperator(FilterLaw):
         if lifted.nu != 1 or lifted.ny != 2:
             raise DimensionError(f"{owner}: the trial needs one input and two outputs (position, velocity); got"
                                  f" {lifted.nu} input(s), {lifted.ny} output(s)")
-        model = lifted.plant if self.model is None else self.model
+        model = lifted.plant if self.model is None else as_plant(self.model, owner=owner, argument="model")
         if not np.isclose(model.require_discrete(owner), lifted.dt, rtol=1e-12, atol=0.0):
             raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
         return model

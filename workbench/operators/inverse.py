@@ -47,7 +47,7 @@ from ..exceptions import (
 )
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, lift, unvec, vec
-from ..plants import Plant
+from ..plants import Plant, as_plant, is_plant_like
 from .base import LearningOperator
 from .norm_optimal import BoundsLike, NormOptimal, check_bounds
 from .registry import register
@@ -56,8 +56,10 @@ __all__ = ["CONDITION_LIMIT", "ModelInverse", "StableInverseLaw", "condition_num
 
 
 def _check_model(owner: str, model: object) -> None:
-    if model is not None and not isinstance(model, Plant):
-        raise ArgumentTypeError(f"{owner}: model must be a Plant or None; got {type(model).__name__}")
+    if model is not None and not is_plant_like(model):
+        raise ArgumentTypeError(
+            f"{owner}: model must be a Plant, a python-control LTI system or None; got {type(model).__name__}"
+        )
 
 
 def _scalar(owner: str, name: str, value: object) -> float:
@@ -169,7 +171,7 @@ class ModelInverse(LearningOperator):
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         """Lift the model over the trial, check its conditioning and factor (or pose) the inverse."""
         owner = f"{type(self).__name__}.design"
-        model = lifted.plant if self.model is None else self.model
+        model = lifted.plant if self.model is None else as_plant(self.model, owner=owner, argument="model")
         if model.dt != lifted.plant.dt:
             raise TimeDomainError(f"{owner}: the model's sampling period {model.dt} differs from the trial's {lifted.dt}")
         if (model.nu, model.ny) != (lifted.nu, lifted.ny):
@@ -295,7 +297,7 @@ class StableInverseLaw(LearningOperator):
 
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         owner = f"{type(self).__name__}.design"
-        model = lifted.plant if self.model is None else self.model
+        model = lifted.plant if self.model is None else as_plant(self.model, owner=owner, argument="model")
         if model.nu != 1 or model.ny != 1:
             raise DimensionError(f"{owner}: the model must have one input and one output; got {model.nu}, {model.ny}")
         if model.dt != lifted.plant.dt:

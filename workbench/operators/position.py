@@ -21,7 +21,7 @@ import numpy as np
 from ..exceptions import ArgumentTypeError, DimensionError, TimeDomainError
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem
-from ..plants import Plant
+from ..plants import Plant, as_plant, is_plant_like
 from .base import FilterLaw
 from .bezout import channel_polynomials
 from .registry import register
@@ -64,12 +64,13 @@ class PositionInverse(FilterLaw):
     def __init__(self, model: Plant | None = None, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         self.model, self.q_filter = model, q_filter
         check_q_filter(type(self).__name__, q_filter)
-        if model is not None and not isinstance(model, Plant):
-            raise ArgumentTypeError(f"{type(self).__name__}: model must be a Plant or None; got {type(model).__name__}")
+        if model is not None and not is_plant_like(model):
+            raise ArgumentTypeError(f"{type(self).__name__}: model must be a Plant, a python-control LTI system or"
+                                    f" None; got {type(model).__name__}")
 
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         owner = f"{type(self).__name__}.design"
-        model = lifted.plant if self.model is None else self.model
+        model = lifted.plant if self.model is None else as_plant(self.model, owner=owner, argument="model")
         if model.nu != 1:
             raise DimensionError(f"{owner}: the model needs one input; got {model.nu}")
         if not np.isclose(model.require_discrete(owner), lifted.dt, rtol=1e-12, atol=0.0):

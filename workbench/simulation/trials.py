@@ -119,6 +119,12 @@ class History:
     input_growth: str | None = None
     on_model: bool = True
 
+    def _repr_html_(self) -> str:
+        """A small escaped HTML table of the result for notebooks (:func:`workbench.plots.html`)."""
+        from ..plots import html
+
+        return html(self)
+
     @property
     def n_trials(self) -> int:
         """Number of recorded trials."""
