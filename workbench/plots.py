@@ -314,6 +314,16 @@ def _plants(owner: str, plants: Any) -> list[tuple[str, Plant]]:
     return out
 
 
+def _sampled_plants(owner: str, plants: Any) -> tuple[list[tuple[str, Plant]], float]:
+    """The labelled sampled plants and their common period (a different period is a ``TimeDomainError``)."""
+    pairs = _plants(owner, plants)
+    dt = pairs[0][1].dt
+    for label, p in pairs[1:]:
+        if not np.isclose(p.dt, dt, rtol=1e-12, atol=0):
+            raise TimeDomainError(f"{owner}: plants[{label!r}] has dt={p.dt}; the first plant has dt={dt}")
+    return pairs, dt
+
+
 def _as_filter(owner: str, H: Any) -> Any:
     """``H`` as what :func:`workbench.stability.criterion_response` takes: a LearningFilter (or rows of
     them), from a designed law's ``filter_`` or a python-control transfer function."""
@@ -428,12 +438,8 @@ def criterion_response(plants: Any, H: Any, q_filter: Any = None, w: Any = None,
     owner = "plots.criterion_response"
     from .stability import criterion_response as response
 
-    pairs = _plants(owner, plants)
+    pairs, dt = _sampled_plants(owner, plants)
     Hf = _as_filter(owner, H)
-    dt = pairs[0][1].dt
-    for label, p in pairs[1:]:
-        if not np.isclose(p.dt, dt, rtol=1e-12, atol=0):
-            raise TimeDomainError(f"{owner}: plants[{label!r}] has dt={p.dt}; the first plant has dt={dt}")
     w = _frequencies(owner, w, dt, n)
     fig = _figure((6.0, 3.8))
     ax = fig.subplots()
@@ -475,12 +481,8 @@ def nyquist(plants: Any, H: Any, q_filter: Any = None, w: Any = None, n: int = 4
         unit circle (line ``len(plants)``) and the origin.
     """
     owner = "plots.nyquist"
-    pairs = _plants(owner, plants)
+    pairs, dt = _sampled_plants(owner, plants)
     Hf = _as_filter(owner, H)
-    dt = pairs[0][1].dt
-    for label, p in pairs[1:]:
-        if not np.isclose(p.dt, dt, rtol=1e-12, atol=0):
-            raise TimeDomainError(f"{owner}: plants[{label!r}] has dt={p.dt}; the first plant has dt={dt}")
     w = np.linspace(0.0, np.pi / dt, int(n)) if w is None else _frequencies(owner, w, dt, n)
     fig = _figure((5.0, 5.0))
     ax = fig.subplots()
