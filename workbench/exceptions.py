@@ -19,6 +19,7 @@ ArgumentError               ValueError                      an argument's value 
   TimeDomainError           ValueError                      continuous vs discrete, or periods
   UnstableSystemError       ValueError                      unstable where stable is needed
   ProblemError              ValueError                      a malformed problem file
+  UnsafePathError           ValueError                      an output path leaving its root
 ArgumentTypeError           TypeError                       an argument of the wrong type
 NotDesignedError            RuntimeError                    an operator used before ``design``
 CapabilityError             TypeError                       asked for what an operator's tags deny
@@ -38,7 +39,8 @@ __all__ = [
     "GainError", "IdentificationError", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputGrowthWarning", "InversionError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
     "ProblemError", "SchedulerAddressError", "SchedulerUnreachableError", "SolverFailure", "TimeDomainError",
-    "UnknownKindError", "UnreachableError", "UnstableSystemError", "WorkbenchError", "WorkbenchWarning",
+    "UnknownKindError", "UnreachableError", "UnsafePathError", "UnstableSystemError", "WorkbenchError",
+    "WorkbenchWarning",
 ]
 
 
@@ -184,6 +186,12 @@ class SchedulerAddressError(ClusterError, ValueError):
 
 class SchedulerUnreachableError(ClusterError, ConnectionError):
     """The Dask scheduler did not answer at its address within ``sweeps.CONNECT_TIMEOUT`` seconds."""
+
+
+class UnsafePathError(ArgumentError):
+    """An output path that could leave the report's output root (``workbench.reporting.resolve_output``):
+    an absolute name, ``..``, ``.``, a separator, a reserved name (``index.html``, ``numbers.json``, ...)
+    or a symbolic link on the way."""
 
 
 # ---------------------------------------------------------------------------- warnings

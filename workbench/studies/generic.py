@@ -154,7 +154,7 @@ def build_report(out_root: Path | str | None = None, problem: Problem | str | Pa
     """Build the report of ``problem`` (a loaded problem, a name in ``problems/`` or a path) into
     ``out_root / <name>`` (default ``reports/out``); returns the folder."""
     from .. import plots
-    from ..reporting import OUT_DIR, Report, markdown_table
+    from ..reporting import OUT_DIR, Report, escape_md, markdown_table, md_code
 
     prob = as_problem(problem, owner="generic.build_report")
     rep = Report(prob.name, title=prob.spec.problem.title or prob.name,
@@ -169,10 +169,10 @@ def build_report(out_root: Path | str | None = None, problem: Problem | str | Pa
     rep.section(
         "Problem",
         f"""
-File `{prob.path.name}`. Model `{_plant_name(model0, True)}`: {plant.nx} state(s), {plant.nu} input(s),
+File {md_code(prob.path.name)}. Model {md_code(_plant_name(model0, True))}: {plant.nx} state(s), {plant.nu} input(s),
 {plant.ny} output(s){f', a feedback loop learning at the {loop}' if loop else ''}; poles of modulus up to
 {np.max(np.abs(plant.poles())):.6g} at T = {model0.T:g} s. True plant(s) the designs are verified on:
-{', '.join(f'`{n}`' for n in true_names) if true_names else _NO_TRUE_PLANT}.
+{', '.join(md_code(n) for n in true_names) if true_names else _NO_TRUE_PLANT}.
 Sampling periods {Ts} s; {n_trials} trials, numbered from 1 (`u_1 = 0`); the error is `y_d - y_k` at the
 lifted trial's output samples. Every number's source is in the file's `[sources]` table.
 """,
@@ -188,9 +188,10 @@ lifted trial's output samples. Every number's source is in the file's `[sources]
                        r.get("max_input", "-"),
                        r["plant_runs"],
                        "-" if r["diverged_at"] is None else f"trial {r['diverged_at'] + 1}"])
-    reasons = [f"- **{r['design']}** on `{r['plant']}` (T = {r['T']:g} s): {r['reason']}"
+    reasons = [f"- **{escape_md(r['design'])}** on {md_code(r['plant'])} (T = {r['T']:g} s): {escape_md(r['reason'])}"
                for r in runs if r.get("reason")]
-    growth = [f"- **{r['design']}** on `{r['plant']}`: {r['input_growth']}" for r in runs if r["input_growth"]]
+    growth = [f"- **{escape_md(r['design'])}** on {md_code(r['plant'])}: {escape_md(r['input_growth'])}"
+              for r in runs if r["input_growth"]]
     floors = [r for r in runs if r["floor"] is not None]
     rep.section(
         "Verdicts, on the model and on the true plants",
@@ -265,7 +266,7 @@ model: that is the robustness the design has.
             crit = plots.criterion_response(plants, op, q_filter=q, title=f"{d}, T = {T:g} s")
             nyq = plots.nyquist(plants, op, q_filter=q, title=f"{d}, T = {T:g} s")
         except WorkbenchError as exc:  # e.g. an unstable loop: the frequency criterion does not apply
-            rep.section(f"{d}: frequency criterion", f"Not drawn: {exc}")
+            rep.section(f"{d}: frequency criterion", f"Not drawn: {escape_md(exc)}")
             continue
         what = "Q (1 - H G)" if q is not None else "1 - H G"
         rep.figure(f"{stem}_criterion", crit, f"{d}: |{what}| against frequency on every plant, with the unit line")

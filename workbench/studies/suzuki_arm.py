@@ -290,7 +290,7 @@ def _findings(study: ArmStudy, arm, prob: Problem) -> str:
 def build_report(out_root: Path | str | None = None, problem: Problem | str | Path | None = None,
                  fast: bool = False) -> Path:
     """Write the ``suzuki_arm`` report under ``out_root`` (default ``reports/out``); returns its folder.
-    ``fast``: the periods from 12 ms and 6 trials (the tests). ``numbers.json`` keys: ``runs``, ``timing``."""
+    ``fast``: the periods from 12 ms and 6 trials (the tests). ``numbers.json`` keys: ``runs``; ``timings.json``: ``timing``."""
     from ..reporting import OUT_DIR, Report, markdown_table
 
     prob = _problem(problem)
@@ -310,7 +310,7 @@ def build_report(out_root: Path | str | None = None, problem: Problem | str | Pa
     rep.figure("joint_errors", figure_joint_errors(study.errors),
                "Joint angle errors of the last trial (position + velocity learning)")
     rep.numbers["runs"] = study.runs
-    rep.numbers["timing"] = study.timing
+    rep.timings["timing"] = study.timing  # wall times differ between builds: timings.json, not numbers.json
     tr = prob.get("trajectory")
     wn, zeta = float(prob.get("servo.wn")), float(prob.get("servo.zeta"))
     qv, r_rel = float(prob.get("learning.noilc_Q_velocity")), float(prob.get("learning.noilc_R_relative"))
@@ -360,6 +360,7 @@ to a floor that grows with T. The next section compares, from these numbers.
 """,
     )
     rep.section("What the simulation shows", _findings(study, arm, prob))
-    rep.section("Timing", markdown_table(["T", "operator", "trials", "wall time (s)"], study.timing)
-                + "\n\n`benchmarks/arm.py` times the integrator alone (steps per second, build vs integrate).")
+    rep.section("Timing", "The wall time of every run (period, operator, trials, seconds) is in `timings.json`, beside"
+                " `numbers.json`, so that two builds give the same report.\n\n`benchmarks/arm.py` times the"
+                " integrator alone (steps per second, build vs integrate).")
     return rep.write()
