@@ -640,6 +640,8 @@ class ConvexProgramme:
         self.solver = solver
         self.solver_options = dict(solver_options or {})
         t0 = time.perf_counter()
+        # the solver's variable is z / sigma, sigma the scale of each solve's data (see solve); clarabel
+        # equilibrates the rows and columns of the matrices itself
         z = cp.Variable(qp.n, name="z")
         # ||M z - m||^2 with the residual as a variable: a parameter inside the quadratic objective
         # makes cvxpy's coefficient extractor form a dense (n x n_params) matrix
@@ -671,20 +673,40 @@ class ConvexProgramme:
         self.compile_time: float | None = None
 
     def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
-        """Set the parameters from ``(u_k, e_k)``, solve, check the status and certify.
+        r"""Set the parameters from ``(u_k, e_k)``, solve the scaled programme, check the status and certify.
+
+        The programme is homogeneous in its data: with :math:`z = \sigma \hat z`,
+
+        .. math:: \min \|M z - m\|^2,\ l \le A z \le h \iff
+                  \min \|M \hat z - m/\sigma\|^2,\ l/\sigma \le A \hat z \le h/\sigma
+
+        (the objective times :math:`\sigma^2`, the multipliers :math:`\lambda = \sigma \hat\lambda`, by the
+        Lagrangian of the module's docstring). The solver sees the scaled data with :math:`\sigma =
+        \|m\|_\infty` (the objective of order 1; the largest finite constraint side when ``m = 0``): its
+        absolute tolerances then mean the same at every scale, where an error of order 1e7 against bounds
+        of 1e8 made clarabel call a feasible programme infeasible. A claimed infeasibility is then checked:
+        if the previous input (:math:`z = 0`) or :math:`u = 0` meets every constraint (:meth:`feasible_point`),
+        the claim is wrong and ``SolverFailure`` is raised (a numerical failure), never ``InfeasibleError``.
 
         Raises ``SolverFailure`` unless the status is optimal (naming the constraint families of
         the infeasibility certificate); warns ``InaccurateSolutionWarning`` on ``optimal_inaccurate``.
         """
         t0 = time.perf_counter()
         qp = self.qp
-        self._m.value = qp.target(u, e)
+        m = qp.target(u, e)
+        sides = []
         for fam, lo_rows, hi_rows, lo_p, hi_p, _, _ in self._rows:
             o = fam.offset(u, e)
+            sides.append((lo_p, None if lo_p is None else fam.lower[lo_rows] - o[lo_rows],
+                          hi_p, None if hi_p is None else fam.upper[hi_rows] - o[hi_rows]))
+        sigma = self.scale_of(m, sides)
+        self.scale_ = sigma
+        self._m.value = m / sigma
+        for lo_p, lo_v, hi_p, hi_v in sides:
             if lo_p is not None:
-                lo_p.value = fam.lower[lo_rows] - o[lo_rows]
+                lo_p.value = lo_v / sigma
             if hi_p is not None:
-                hi_p.value = fam.upper[hi_rows] - o[hi_rows]
+                hi_p.value = hi_v / sigma
         first = self.compile_time is None
         try:
             self.problem.solve(solver=self.solver, **self.solver_options)
@@ -692,25 +714,86 @@ class ConvexProgramme:
             raise SolverFailure(f"{self.solver} failed on the {qp.formulation} programme: {exc}") from exc
         status = self.problem.status
         check_status("ConvexProgramme.solve", status, self.solver, f"{qp.formulation} programme",
-                     infeasible=self._infeasibility_message, stacklevel=4)
-        z = np.asarray(self._z.value, dtype=float)
-        nu = None if self._eq is None else np.asarray(self._eq.dual_value, dtype=float)
+                     infeasible=lambda st: self._checked_infeasibility(st, u, e), stacklevel=4)
+        z = sigma * np.asarray(self._z.value, dtype=float)
+        nu = None if self._eq is None else sigma * np.asarray(self._eq.dual_value, dtype=float)
         wall = time.perf_counter() - t0
         if first:
             self.compile_time = wall
         stats = self.problem.solver_stats
-        return Solution(qp, u, e, z, nu, self._multipliers(), status, wall,
+        return Solution(qp, u, e, z, nu, self._multipliers(sigma), status, wall,
                         None if stats is None else stats.solve_time)
 
-    def _multipliers(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    @staticmethod
+    def scale_of(m: np.ndarray, sides) -> float:
+        r"""The scale :math:`\sigma` of one solve: :math:`\|m\|_\infty`, else the largest finite constraint
+        side (``m = 0``), else 1; a power of 2, so that dividing by it is exact."""
+        big = float(np.max(np.abs(m))) if m.size else 0.0
+        if not (big > 0 and np.isfinite(big)):
+            vals = [np.abs(v[np.isfinite(v)]) for _, lo, _, hi in sides for v in (lo, hi) if v is not None]
+            vals = [v for v in vals if v.size]
+            big = max((float(v.max()) for v in vals), default=0.0)
+        if not (big > 0 and np.isfinite(big)):
+            return 1.0
+        return float(2.0 ** np.round(np.log2(big)))
+
+    def feasible_point(self, u: np.ndarray, e: np.ndarray, rtol: float = 1e-9) -> str | None:
+        r"""Which of two candidate inputs meets every constraint of the programme at ``(u_k, e_k)``, if any.
+
+        ``"the previous input"`` (:math:`\Delta u = 0`, so :math:`z = 0`: the dynamics of the increment are
+        homogeneous) or ``"u = 0"`` (:math:`\Delta u = -u_k`, the states of the sparse formulation from
+        :math:`A_{eq} z = 0`); None when neither does. A constraint counts as met within ``rtol`` times the
+        size of its sides. Used to refuse a solver's claim of infeasibility that a point disproves.
+        """
+        qp = self.qp
+        n_in = qp.n_input
+        cands = [("the previous input", np.zeros(qp.n))]
+        du = -np.asarray(u, dtype=float)
+        if qp.A_eq is None or not qp.A_eq.shape[0]:
+            cands.append(("u = 0", np.concatenate([du, np.zeros(qp.n - n_in)])))
+        else:
+            import scipy.sparse.linalg as spla
+
+            A_eq = sp.csc_matrix(qp.A_eq)
+            Au, Ax = A_eq[:, :n_in], A_eq[:, n_in:]
+            if Ax.shape[0] == Ax.shape[1]:
+                x = spla.spsolve(sp.csc_matrix(Ax), -(Au @ du))
+                cands.append(("u = 0", np.concatenate([du, np.atleast_1d(x)])))
+        for name, z in cands:
+            ok = np.all(np.isfinite(z))
+            for fam in qp.families:
+                if not ok:
+                    break
+                o = fam.offset(u, e)
+                v = fam.A @ z + o
+                size = np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(fam.lower), fam.lower, 0)),
+                                                  np.abs(np.where(np.isfinite(fam.upper), fam.upper, 0))))
+                tol = rtol * size
+                ok = bool(np.all(v >= fam.lower - tol) and np.all(v <= fam.upper + tol))
+            if ok:
+                return name
+        return None
+
+    def _checked_infeasibility(self, status: str, u: np.ndarray, e: np.ndarray) -> str:
+        """The message of a certified infeasibility; ``SolverFailure`` when a feasible point disproves it."""
+        point = self.feasible_point(u, e)
+        if point is not None:
+            raise SolverFailure(
+                f"{self.solver}: the {self.qp.formulation} programme was reported {status} (on data scaled by"
+                f" {self.scale_:.3g}), but {point} meets every constraint: the claim is a numerical failure,"
+                " not an infeasibility (rescale the weights or bounds, or try another solver)"
+            )
+        return self._infeasibility_message(status)
+
+    def _multipliers(self, sigma: float = 1.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         out = {}
         for fam, lo_rows, hi_rows, _, _, c_lo, c_hi in self._rows:
             m = fam.lower.size
             lam_l, lam_h = np.zeros(m), np.zeros(m)
             if c_lo is not None:
-                lam_l[lo_rows] = np.asarray(c_lo.dual_value, dtype=float)
+                lam_l[lo_rows] = sigma * np.asarray(c_lo.dual_value, dtype=float)
             if c_hi is not None:
-                lam_h[hi_rows] = np.asarray(c_hi.dual_value, dtype=float)
+                lam_h[hi_rows] = sigma * np.asarray(c_hi.dual_value, dtype=float)
             out[fam.name] = (lam_l, lam_h)
         return out
 

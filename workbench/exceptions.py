@@ -38,7 +38,8 @@ __all__ = [
     "ClusterError", "ConjugatePairError", "CoprimenessError", "DimensionError", "DistributedMissingError",
     "GainError", "IdentificationError", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputGrowthWarning", "InversionError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
-    "ProblemError", "SchedulerAddressError", "SchedulerUnreachableError", "SolverFailure", "TimeDomainError",
+    "ProblemError", "SamplingPeriodError",
+    "SchedulerAddressError", "SchedulerUnreachableError", "SolverFailure", "TimeDomainError",
     "UnknownKindError", "UnreachableError", "UnsafePathError", "UnstableSystemError", "WorkbenchError",
     "WorkbenchWarning",
 ]
@@ -68,6 +69,12 @@ class NonFiniteError(ArgumentError):
 
 class OutOfRangeError(ArgumentError):
     """A number lies outside its allowed range (a non-positive period, zero trials, a negative weight)."""
+
+
+class SamplingPeriodError(OutOfRangeError):
+    """A sampling period so small or so large against the plant's poles that the sampled model is
+    numerically meaningless (``Plant.discretize`` states the rule: every pole maps to 1 or to 0 within
+    rounding, or the hold overflows)."""
 
 
 class ChoiceError(ArgumentError):

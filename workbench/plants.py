@@ -30,8 +30,21 @@ from .exceptions import (
     ChoiceError,
     DimensionError,
     ImproperError,
+    OutOfRangeError,
+    SamplingPeriodError,
     TimeDomainError,
     UnstableSystemError,
+)
+from .verdict import MARGIN
+
+#: ``discretize`` refuses a period with ``max |s| T`` below this (every pole maps to 1 within rounding).
+PERIOD_SMALL = 1e-10
+#: ``discretize`` refuses a period with ``max Re(s) T`` above this (the hold overflows).
+PERIOD_OVERFLOW = 700.0
+#: The rule, as the messages state it.
+PERIOD_RULE = (
+    "rule: a period is refused when max |s| T < 1e-10 (every pole maps to 1 within rounding), when"
+    " max Re(s) T < ln(eps) = -36.04 (every pole maps to 0 within rounding) or when max Re(s) T > 700 (overflow)"
 )
 
 __all__ = [
@@ -125,6 +138,11 @@ class Plant:
         check_shape(owner, "D", D, (ny, nu))
         if nu < 1 or ny < 1:
             raise DimensionError(f"{owner}: needs at least one input and one output")
+        if isinstance(self.dt, (bool, np.bool_)):
+            raise ArgumentTypeError(
+                f"{owner}: dt must be a sampling period in seconds (a positive number) or None (continuous);"
+                f" got the bool {self.dt!r} (python-control's dt=True, discrete without a period, is not a period)"
+            )
         dt = None if self.dt is None else positive_float(owner, "dt", self.dt)
         for key, value in (("A", A), ("B", B), ("C", C), ("D", D)):
             value = np.array(value, dtype=float)
@@ -155,8 +173,16 @@ class Plant:
             raise DimensionError(f"{owner}: den must be a non-zero polynomial; got {den!r}")
         nums = num if _is_list_of_polys(num) else [num]
         rows = []
+        if len(nums) == 0:
+            raise DimensionError(f"{owner}: num must be a polynomial or a non-empty list of polynomials; got {num!r}")
         for j, n_j in enumerate(nums):
-            n_a = np.trim_zeros(as_real_array(owner, f"num[{j}]", n_j, ndim=1), "f")
+            n_raw = as_real_array(owner, f"num[{j}]", n_j, ndim=1)
+            if n_raw.size == 0:
+                raise DimensionError(
+                    f"{owner}: num[{j}] is an empty polynomial; give its coefficients, highest power first"
+                    " ([0.0] for a zero transfer function)"
+                )
+            n_a = np.trim_zeros(n_raw, "f")
             if n_a.size > den_a.size:
                 raise ImproperError(
                     f"{owner}: num[{j}] has degree {n_a.size - 1} > degree {den_a.size - 1} of den;"
@@ -285,7 +311,11 @@ class Plant:
             D_d = D + C B_d / 2.
         """
         self.require_continuous("discretize")
+        if isinstance(T, (bool, np.bool_)):
+            raise ArgumentTypeError(f"{self._label()}: discretize: T must be a sampling period in seconds; got the"
+                                    f" bool {T!r}")
         T = positive_float(self._label(), "T", T)
+        self._check_period(T)
         n, m = self.nx, self.nu
         if method == "zoh":
             M = np.zeros((n + m, n + m))
@@ -310,25 +340,95 @@ class Plant:
             f"{self._label()}: discretize method must be 'zoh' or 'tustin'; got {method!r}"
         )
 
+    def _check_period(self, T: float) -> None:
+        r"""Refuse a period at which sampling loses the model (the rule of :data:`PERIOD_RULE`).
+
+        A pole :math:`s` samples to :math:`e^{sT}`. Too small: when the fastest pole has
+        :math:`\max|s|\,T < 10^{-10}` (:data:`PERIOD_SMALL`) every pole maps to 1 within rounding: the
+        distance :math:`1 - |e^{sT}| \approx |\mathrm{Re}\,s|\,T` that decides stability carries a relative
+        rounding error above :math:`\epsilon / 10^{-10} \approx 2\cdot10^{-6}` (more than
+        :data:`workbench.verdict.MARGIN`), and at :math:`T = 10^{-300}` it is exactly 1 ("unstable").
+        Too large: when :math:`\max \mathrm{Re}\,s\; T < \ln \epsilon` every pole maps to 0 within rounding
+        (a pure delay; at :math:`T = 10^3` the sampled response has no dynamics left), or when
+        :math:`\max \mathrm{Re}\,s\; T > 700` the hold overflows (:math:`e^{700} \approx 10^{304}`).
+        """
+        p = self.poles()
+        if p.size == 0:
+            return
+        fastest = float(np.max(np.abs(p)))
+        if fastest > 0 and fastest * T < PERIOD_SMALL:
+            raise SamplingPeriodError(
+                f"{self._label()}: discretize(T={T:g}): the period is too small for the model: the fastest pole"
+                f" (|s| = {fastest:.6g} rad/s) has |s| T = {fastest * T:.3g} < {PERIOD_SMALL:g}, so every pole"
+                f" maps to exp(s T) = 1 within rounding ({PERIOD_RULE}); choose T >= {PERIOD_SMALL / fastest:.3g} s"
+            )
+        growth = float(np.max(p.real)) * T
+        if growth < np.log(np.finfo(float).eps):
+            raise SamplingPeriodError(
+                f"{self._label()}: discretize(T={T:g}): the period is too large for the model: the slowest pole"
+                f" (Re s = {float(np.max(p.real)):.6g} rad/s) has exp(Re(s) T) = {np.exp(growth):.3g} below the"
+                f" rounding unit {np.finfo(float).eps:.3g}, so every pole maps to 0 ({PERIOD_RULE}); choose"
+                f" T <= {np.log(np.finfo(float).eps) / float(np.max(p.real)):.3g} s"
+            )
+        if growth > PERIOD_OVERFLOW:
+            raise SamplingPeriodError(
+                f"{self._label()}: discretize(T={T:g}): the period is too large for the model: the unstable pole"
+                f" (Re s = {float(np.max(p.real)):.6g} rad/s) grows by exp({growth:.3g}) per sample, beyond"
+                f" exp({PERIOD_OVERFLOW:g}) ({PERIOD_RULE}); choose T <= {PERIOD_OVERFLOW / float(np.max(p.real)):.3g} s"
+            )
+
     # ------------------------------------------------------------------ poles and zeros
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``A``, sorted by decreasing modulus."""
         p = np.linalg.eigvals(self.A) if self.nx else np.zeros(0, complex)
         return p[np.argsort(-np.abs(p), kind="stable")]
 
-    def is_stable(self, margin: float = 0.0) -> bool:
-        """Asymptotic stability: poles in the open unit disc (discrete) or left half-plane."""
+    def _margin(self, margin: float | None) -> float:
+        """The stability margin: ``margin`` as given, or by default :data:`workbench.verdict.MARGIN`
+        (discrete: from the unit circle; continuous: times ``max(1, max |p|)``, the size of the rounding
+        in the eigenvalues of ``A``)."""
+        if margin is None:
+            p = self.poles()
+            scale = 1.0 if self.is_discrete or p.size == 0 else max(1.0, float(np.max(np.abs(p))))
+            return MARGIN * scale
+        if isinstance(margin, bool) or not isinstance(margin, (int, float, np.floating)):
+            raise ArgumentTypeError(f"{self._label()}: margin must be a real number; got {type(margin).__name__}")
+        if not np.isfinite(margin) or margin < 0:
+            raise OutOfRangeError(f"{self._label()}: margin must be a finite number >= 0; got {margin!r}")
+        return float(margin)
+
+    def is_stable(self, margin: float | None = None) -> bool:
+        r"""Asymptotic stability with a margin: every pole inside the disc :math:`|p| < 1 - m`
+        (discrete) or left of :math:`\mathrm{Re}\, p < -m` (continuous).
+
+        By default :math:`m` is :data:`workbench.verdict.MARGIN` (scaled by ``max(1, max |p|)`` when
+        continuous): a pole within rounding of the boundary (the root of :math:`z - 1` computed as
+        :math:`1 - 10^{-16}`) is ``marginal`` (see :attr:`stability`), not stable.
+        """
         p = self.poles()
         if p.size == 0:
             return True
+        m = self._margin(margin)
         if self.is_discrete:
-            return bool(np.max(np.abs(p)) < 1.0 - margin)
-        return bool(np.max(p.real) < -margin)
+            return bool(np.max(np.abs(p)) < 1.0 - m)
+        return bool(np.max(p.real) < -m)
+
+    @property
+    def stability(self) -> str:
+        """``"stable"``, ``"marginal"`` (a pole within the default margin of the boundary) or ``"unstable"``."""
+        p = self.poles()
+        if p.size == 0:
+            return "stable"
+        m = self._margin(None)
+        worst = float(np.max(np.abs(p)) - 1.0) if self.is_discrete else float(np.max(p.real))
+        return "stable" if worst < -m else ("marginal" if worst <= m else "unstable")
 
     def unstable_poles(self) -> np.ndarray:
-        """The poles on or outside the unit circle (discrete) or in the closed right half-plane."""
+        """The poles on or outside the unit circle (discrete) or in the closed right half-plane, counting
+        those within the default margin of the boundary (:meth:`is_stable`) as on it."""
         p = self.poles()
-        return p[np.abs(p) >= 1.0] if self.is_discrete else p[p.real >= 0.0]
+        m = self._margin(None)
+        return p[np.abs(p) >= 1.0 - m] if self.is_discrete else p[p.real >= -m]
 
     def _instability_hint(self) -> str:
         return "close a feedback loop first (workbench.ClosedLoop), or use lifted_criteria over a finite trial"

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._limits import check_dense, dense_bytes
 from ._validation import as_trial_signal, positive_int, real_gain
 from .exceptions import (
     ArgumentTypeError,
@@ -50,6 +51,7 @@ from .filters import LearningFilter
 from .filters import q_filter as build_q_filter
 from .lifted import unvec, vec
 from .plants import Plant, as_plant
+from .verdict import MARGIN, classify
 
 __all__ = [
     "CriterionResult", "KimBienConditions", "LiftedCriteria", "criterion_response", "kim_bien_conditions",
@@ -71,7 +73,8 @@ class CriterionResult:
     frequency : float
         Where the supremum is reached (rad/s).
     satisfied : bool
-        ``value < 1``: the :math:`L_2` norm of the error decreases at every trial.
+        ``value < 1 - MARGIN`` (:data:`workbench.verdict.MARGIN`): the :math:`L_2` norm of the error
+        decreases at every trial. A value within the margin of 1 is not satisfied: see ``state``.
     form : str
         ``"siso"``, ``"simo"`` (the :math:`\lambda_1` of eqs. (11)-(15)) or ``"mimo"`` (eq. (9)).
     method : str
@@ -96,10 +99,33 @@ class CriterionResult:
     def __repr__(self) -> str:
         verdict = "satisfied" if self.satisfied else "NOT satisfied"
         what = "sup |Q(1 - HG)|" if self.q_filtered else "sup"
+        if self.state == "marginal":
+            verdict = f"marginal (within {MARGIN:g} of 1)"
         return (
             f"<CriterionResult {self.form} {self.method}: {what} = {self.value:.6g} at"
             f" {self.frequency:.6g} rad/s, {verdict}>"
         )
+
+    @property
+    def state(self) -> str:
+        """``"satisfied"`` (below ``1 - MARGIN``), ``"marginal"`` (``|value - 1| <= MARGIN``: rounding
+        decides, so it is not satisfied) or ``"violated"`` (above ``1 + MARGIN``)."""
+        return _state(self.value, "satisfied", "violated")
+
+
+def _state(value: float, below: str, above: str) -> str:
+    """``below``, ``"marginal"`` or ``above`` for ``value`` against the threshold 1 with
+    :data:`workbench.verdict.MARGIN` (NaN counts as ``above``: no number proves convergence)."""
+    v = float(value)
+    if np.isnan(v):
+        return above
+    state = classify(v) if v >= 0 else "converges"
+    return {"converges": below, "marginal": "marginal", "fails": above}[state]
+
+
+def _below(value: float) -> bool:
+    """``value < 1 - MARGIN``: below 1 by more than rounding (:data:`workbench.verdict.MARGIN`)."""
+    return bool(float(value) < 1.0 - MARGIN)
 
 
 def _as_rows(H) -> list[LearningFilter]:
@@ -323,7 +349,7 @@ def learning_criterion(
         value, freq = _criterion_exact(plant, rows, form, Q)
     else:
         value, freq = _criterion_grid(plant, rows, positive_int("learning_criterion", "n_grid", n_grid), Q=Q)
-    return CriterionResult(value=value, frequency=freq, satisfied=value < 1.0, form=form, method=method,
+    return CriterionResult(value=value, frequency=freq, satisfied=_below(value), form=form, method=method,
                            q_filtered=Q is not None)
 
 
@@ -360,7 +386,8 @@ class LiftedCriteria:
         a bound under which :math:`\max(\|x_{k+1}\|, \|x_k\|)` decreases every trial (``x`` the error, or
         with ``Q`` the input's distance to its limit).
     asymptotic, monotone : bool
-        ``spectral_radius < 1`` and ``induced_norm < 1``.
+        ``spectral_radius < 1 - MARGIN`` and ``induced_norm < 1 - MARGIN`` (:data:`workbench.verdict.MARGIN`):
+        a value within the margin of 1 is neither (see ``asymptotic_state`` and ``monotone_state``).
     method : str
         How the eigenvalues were found: ``"triangular"`` (exactly, from the diagonals, when the
         maps are lower triangular, i.e. causal) or ``"eig"`` (dense eigenvalues; for highly
@@ -375,6 +402,16 @@ class LiftedCriteria:
     monotone: bool
     method: str
     map: str = "error"
+
+    @property
+    def asymptotic_state(self) -> str:
+        """``"converges"``, ``"marginal"`` (``|spectral_radius - 1| <= MARGIN``) or ``"fails"``."""
+        return _state(self.spectral_radius, "converges", "fails")
+
+    @property
+    def monotone_state(self) -> str:
+        """``"converges"``, ``"marginal"`` (``|induced_norm - 1| <= MARGIN``) or ``"fails"``."""
+        return _state(self.induced_norm, "converges", "fails")
 
 
 def _matrix(owner: str, name: str, M, shape: tuple[int, int]) -> np.ndarray:
@@ -405,6 +442,11 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
         raise DimensionError(f"{owner}: G must be a matrix; got shape {G.shape}")
     L0 = _matrix(owner, "L0", L0, G.shape[::-1])
     L1m = None if L1 is None else _matrix(owner, "L1", L1, G.shape[::-1])
+    # dense work before allocating: M0, M1 and their products; a two-trial law's (2n, 2n) companion
+    n_max = max(G.shape)
+    check_dense(owner, f"the dense trial-to-trial map of a {n_max}-sample lifted trial",
+                dense_bytes(n_max, n_max) * (3 if L1m is None else 2 * 4 + 3),
+                "The frequency-domain criterion (learning_criterion) needs no lifted matrix.")
     if Q is None:
         n = G.shape[0]
         M0 = np.eye(n) - G @ L0
@@ -431,8 +473,8 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     return LiftedCriteria(
         spectral_radius=rho,
         induced_norm=norm,
-        asymptotic=rho < 1.0,
-        monotone=norm < 1.0,
+        asymptotic=_below(rho),
+        monotone=_below(norm),
         method="triangular" if tri else "eig",
         map="error" if Q is None else "input",
     )
@@ -494,7 +536,8 @@ def q_floor(lifted, op, reference) -> np.ndarray:
     if not crit.asymptotic:
         raise UnstableSystemError(
             f"{owner}: {type(op).__name__} on {lifted.name!r} does not converge (spectral radius of the input map"
-            f" {crit.spectral_radius:.6g} >= 1): the error has no limit")
+            f" {crit.spectral_radius:.6g}, {crit.asymptotic_state}: not below 1 - {MARGIN:g}): the error has no"
+            " limit")
     L = L0 if L1 is None else L0 + L1
     n = G.shape[1]
     Qm = np.eye(n) if Qm is None else Qm
@@ -524,7 +567,7 @@ class KimBienConditions:
     lambda_bound : float
         The weight :math:`\lambda` of the :math:`\lambda`-norm at which ``r + s = 1`` (eqs. (19),
         (33)): the recursion contracts for every :math:`\lambda` beyond it, on the side given
-        by ``lambda_side``. ``nan`` when ``rho >= 1`` (no weight works) or, discrete, when
+        by ``lambda_side``. ``nan`` when ``rho >= 1 - MARGIN`` (no weight is certain to work) or, discrete, when
         ``a = 1`` (the weight :math:`a^{-\lambda i}` is then constant).
     lambda_side : str
         ``"above"`` (continuous, and discrete with ``a > 1``), ``"below"`` (discrete with
@@ -533,7 +576,8 @@ class KimBienConditions:
         Discrete only: :math:`\beta = a^{\lambda - 1}` at the bound; ``r + s < 1`` for every
         :math:`\beta` above it (``nan`` for a continuous plant).
     satisfied : bool
-        ``rho < 1``: then a large enough :math:`\lambda` always exists and the law converges.
+        ``rho < 1 - MARGIN`` (:data:`workbench.verdict.MARGIN`): then a large enough :math:`\lambda` always
+        exists and the law converges. Within the margin of 1 it is not satisfied: see ``state``.
     """
 
     rho: float
@@ -546,6 +590,11 @@ class KimBienConditions:
     lambda_side: str
     beta_bound: float
     satisfied: bool
+
+    @property
+    def state(self) -> str:
+        """``"satisfied"`` (``rho < 1 - MARGIN``), ``"marginal"`` (``|rho - 1| <= MARGIN``) or ``"violated"``."""
+        return _state(self.rho, "satisfied", "violated")
 
     def factor(self, lam: float) -> float:
         r"""The factor multiplying ``h0`` and ``h1`` in eq. (16) or (31) at weight ``lam``."""
@@ -597,8 +646,8 @@ def kim_bien_conditions(
     time = "discrete" if plant.is_discrete else "continuous"
     if time == "discrete":
         horizon = positive_int("kim_bien_conditions", "horizon (N)", horizon)
-    cond = KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "none", np.nan, rho < 1.0)
-    if rho >= 1.0:
+    cond = KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "none", np.nan, _below(rho))
+    if not cond.satisfied:  # rho >= 1 - MARGIN: no weight is certain to contract
         return cond
     if h0 + h1 == 0.0:
         return KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "any", np.nan, True)

@@ -448,3 +448,79 @@ def test_single_row_sparse_inequality():
     op = NormOptimal(Q=1.0, R=1e-3, inequalities=(F, np.array([0.01]))).design(lift(KB, N))
     u = op.update(np.zeros((N, 1)), np.ones((N, 1)))
     assert u.mean() <= 0.01 + 1e-8 and op.certificate_.max_residual < 1e-6
+
+
+# ---------------------------------------------------------------------------- scaling (issue 13, section 5)
+# The programme is homogeneous: errors and bounds times c give the input change times c; Q and R times c give
+# the same optimum; the plant's output times c with Q / c^2, or its input times c with bounds / c and R c^2,
+# give the same (or 1/c times the) change. Before the solver saw scaled data, an error of order 1e7 against
+# bounds of 1e8 was reported infeasible although u = 0 (the previous input) is feasible.
+N_SCALE = 50
+E_SCALE = np.sin(np.arange(N_SCALE) / 5.0)[:, None]
+
+
+def _noilc_du(plant=KB, Q=1.0, R=1e-2, lo=-3.0, hi=3.0, e=E_SCALE, formulation="sparse"):
+    """The first NOILC input from u = 0 (R = 1e-2: the optimum is well determined, to about 1e-8; the
+    unconstrained one peaks at 4.6, so the bounds +-3 are active)."""
+    op = NormOptimal(Q=Q, R=R, bounds=(lo, hi), formulation=formulation).design(lift(plant, N_SCALE))
+    return op.update(np.zeros_like(e), e), op
+
+
+@pytest.mark.parametrize("formulation", ["sparse", "dense"])
+def test_error_1e7_bounds_1e8_is_feasible(formulation):
+    # reference: OSQP (polished) on a programme written here in natural units (e / 1e7, bounds / 1e7), times 1e7
+    G = reference_G(KB, N_SCALE)
+    z = cp.Variable(N_SCALE)
+    e1 = E_SCALE[:, 0]
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(e1 - G @ z) + 1e-4 * cp.sum_squares(z)), [z >= -10.0, z <= 10.0])
+    prob.solve(solver="OSQP", eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=200000)
+    assert prob.status == "optimal"
+    u, op = _noilc_du(R=1e-4, lo=-1e8, hi=1e8, e=1e7 * E_SCALE, formulation=formulation)
+    assert op.status_ == "optimal"
+    assert np.max(np.abs(u)) == pytest.approx(1e8, rel=1e-6)  # the bounds are active: not a trivial optimum
+    assert op.objective_ == pytest.approx(1e14 * prob.value, rel=1e-6)  # the objective scales by 1e7^2
+    # the inputs to 1e-5 of the bounds (R = 1e-4 leaves directions where the objective is flat to 1e-6)
+    np.testing.assert_allclose(u[:, 0], 1e7 * z.value, rtol=0, atol=1e-5 * 1e8)
+    assert op._solver.feasible_point(np.zeros(N_SCALE), 1e7 * e1) == "the previous input"
+
+
+@pytest.mark.parametrize("c", [1e-6, 1e-3, 1e3, 1e6, 1e9])
+def test_scaled_errors_and_bounds_scale_the_optimum(c):
+    u1, op1 = _noilc_du()
+    uc, _ = _noilc_du(lo=-3.0 * c, hi=3.0 * c, e=c * E_SCALE)
+    assert np.max(np.abs(u1)) == pytest.approx(3.0, rel=1e-6)  # active bounds
+    np.testing.assert_allclose(uc / c, u1, rtol=0, atol=1e-6 * np.max(np.abs(u1)))
+    assert op1.objective_ > 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_scalings_of_weights_outputs_inputs(seed):
+    # the same optimum: objectives to 1e-7 (clarabel's gap tolerance is 1e-8), inputs to 1e-4 of their peak
+    # (an interior point's inputs are accurate to the square root of its tolerance on the flat directions)
+    rng = np.random.default_rng(seed)
+    cw, cy = 10.0 ** rng.uniform(-4, 4, size=2)
+    cu = 10.0 ** rng.uniform(-3, 3)
+    u1, op1 = _noilc_du()
+    ref = np.max(np.abs(u1))
+    uw, opw = _noilc_du(Q=cw, R=1e-2 * cw)  # weights times cw: the objective times cw
+    assert opw.objective_ == pytest.approx(cw * op1.objective_, rel=1e-7)
+    np.testing.assert_allclose(uw, u1, rtol=0, atol=1e-4 * ref)
+    ky = Plant.from_ss(KB.A, KB.B, cy * KB.C, cy * KB.D, KB.dt)  # outputs times cy, errors too, Q / cy^2
+    uy, opy = _noilc_du(plant=ky, Q=1.0 / cy**2, e=cy * E_SCALE)
+    assert opy.objective_ == pytest.approx(op1.objective_, rel=1e-7)
+    np.testing.assert_allclose(uy, u1, rtol=0, atol=1e-4 * ref)
+    ku = Plant.from_ss(KB.A, cu * KB.B, KB.C, KB.D, KB.dt)  # inputs in units 1/cu: u' = u / cu
+    uu, opu = _noilc_du(plant=ku, R=1e-2 * cu**2, lo=-3.0 / cu, hi=3.0 / cu)
+    assert opu.objective_ == pytest.approx(op1.objective_, rel=1e-7)
+    np.testing.assert_allclose(cu * uu, u1, rtol=0, atol=1e-4 * ref)
+
+
+def test_infeasible_bounds_are_still_certified():
+    # |u| <= 1 with output bounds the input cannot reach: a true infeasibility, neither candidate feasible
+    N = 20
+    lifted = lift(KB, N)
+    ref = np.ones((N, 1))
+    op = NormOptimal(bounds=(-1e-3, 1e-3), output_bounds=(0.5, 2.0)).design(lifted, ref)
+    with pytest.raises(InfeasibleError, match="input bounds and output bounds cannot be met"):
+        op.update(np.zeros((N, 1)), ref)
+    assert op._solver.feasible_point(np.zeros(N), np.ones(N)) is None

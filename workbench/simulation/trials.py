@@ -42,7 +42,9 @@ from ..exceptions import (
     DimensionError,
     InputGrowthWarning,
     LearningDivergenceWarning,
+    NonFiniteError,
     NotDesignedError,  # noqa: F401 - re-exported: the error of an undesigned law, kept under this module
+    OutOfRangeError,
     TimeDomainError,
 )
 from ..lifted import LiftedSystem, lift
@@ -261,6 +263,26 @@ def input_growth(u: np.ndarray, tail: float = GROWTH_TAIL, factor: float = GROWT
     return None
 
 
+def _divergence_threshold(owner: str, value: object) -> float:
+    """The guard of :func:`run_trials`: a real number in ``(0, inf]``.
+
+    ``max |e| > NaN`` is never true (a NaN threshold would switch the guard off silently), and a threshold
+    ``<= 0`` would stop every run at its first trial."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ArgumentTypeError(
+            f"{owner}: divergence_threshold must be a positive real number (or inf); got {type(value).__name__}"
+            f" {value!r}")
+    x = float(value)
+    if np.isnan(x):
+        raise NonFiniteError(
+            f"{owner}: divergence_threshold is NaN, which would switch the divergence guard off (no error"
+            " compares above NaN); give a positive number, or inf to stop only on a non-finite error")
+    if x <= 0:
+        raise OutOfRangeError(
+            f"{owner}: divergence_threshold must be > 0 (the largest |e| a trial may reach); got {x!r}")
+    return x
+
+
 def run_trials(
     system: LiftedSystem | Plant | Any,
     operator: LearningOperator,
@@ -298,7 +320,9 @@ def run_trials(
         A progress bar over trials (tqdm, to stderr).
     divergence_threshold : float
         An error larger than this, or a non-finite one, stops the run with a
-        :class:`~workbench.exceptions.LearningDivergenceWarning` naming the trial.
+        :class:`~workbench.exceptions.LearningDivergenceWarning` naming the trial. A positive number or
+        ``inf`` (then only a non-finite error stops the run); NaN, zero and negative values would switch
+        the guard off or stop every run and are refused.
 
     Raises
     ------
@@ -317,6 +341,7 @@ def run_trials(
     owner = "run_trials"
     if not isinstance(operator, LearningOperator):
         raise ArgumentTypeError(f"{owner}: operator must be a LearningOperator; got {type(operator).__name__}")
+    divergence_threshold = _divergence_threshold(owner, divergence_threshold)
     trial = _as_trial(owner, system, operator, reference)
     n_trials = positive_int(owner, "n_trials", n_trials)
     N, nu, ny = trial.N, trial.nu, trial.ny
