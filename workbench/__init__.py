@@ -100,12 +100,16 @@ _LAZY = {
     "InfeasibleError": "exceptions", "LearningDivergenceWarning": "exceptions", "NonFiniteError": "exceptions",
     "NotDesignedError": "exceptions", "SolverFailure": "exceptions", "TimeDomainError": "exceptions",
     "UnstableSystemError": "exceptions", "WorkbenchError": "exceptions", "WorkbenchWarning": "exceptions",
+    # resource limits
+    "LimitError": "exceptions", "MemoryBudgetError": "exceptions",
+    "get_memory_budget": "_limits", "set_memory_budget": "_limits",
 }
 
 __getattr__, __dir__ = _attach(__name__, _LAZY)
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from . import convex, exceptions, operators, plots, signals, stability, verdict
+    from ._limits import get_memory_budget, set_memory_budget
     from .convex import Bounds, InputBounds, KKTCertificate
     from .exceptions import (
         DimensionError,
@@ -114,6 +118,8 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         InfeasibleError,
         InputGrowthWarning,
         LearningDivergenceWarning,
+        LimitError,
+        MemoryBudgetError,
         NonFiniteError,
         NotDesignedError,
         SolverFailure,
@@ -165,4 +171,5 @@ __all__ = [
     "PDType", "PType", "Plant", "PlantZeros", "SolverFailure", "TimeDomainError", "UnstableSystemError",
     "WorkbenchError", "WorkbenchWarning", "convex", "exceptions", "kim_bien_conditions", "learning_criterion",
     "lift", "lifted_criteria", "operators", "run_trials", "signals", "stability", "unvec", "vec",
+    "LimitError", "MemoryBudgetError", "get_memory_budget", "set_memory_budget",
 ]

@@ -37,9 +37,10 @@ __all__ = [
     "ChoiceError",
     "ClusterError", "ConjugatePairError", "CoprimenessError", "DimensionError", "DistributedMissingError",
     "GainError", "IdentificationError", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
-    "InputGrowthWarning", "InversionError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
-    "ProblemError", "SamplingPeriodError",
-    "SchedulerAddressError", "SchedulerUnreachableError", "SolverFailure", "TimeDomainError",
+    "InputGrowthWarning", "InversionError", "LimitError", "MemoryBudgetError", "NotASchedulerError",
+    "NoWorkersError", "LearningDivergenceWarning", "NonFiniteError", "NotDesignedError", "OutOfRangeError",
+    "ProblemError", "SamplingPeriodError", "SchedulerAddressError", "SchedulerUnreachableError", "SolverFailure",
+    "TimeDomainError",
     "UnknownKindError", "UnreachableError", "UnsafePathError", "UnstableSystemError", "WorkbenchError",
     "WorkbenchWarning",
 ]
@@ -187,12 +188,36 @@ class DistributedMissingError(ClusterError, ImportError):
     """``scheduler=`` was given but ``dask.distributed`` is not installed."""
 
 
-class SchedulerAddressError(ClusterError, ValueError):
+class SchedulerAddressError(ClusterError, ArgumentError):
     """The scheduler address is malformed (unknown scheme, missing or invalid port)."""
 
 
-class SchedulerUnreachableError(ClusterError, ConnectionError):
-    """The Dask scheduler did not answer at its address within ``sweeps.CONNECT_TIMEOUT`` seconds."""
+class SchedulerUnreachableError(ClusterError, ConnectionError, ArgumentError):
+    """The Dask scheduler did not answer at its address within ``sweeps.CONNECT_TIMEOUT`` seconds
+    (bad input too, an ``ArgumentError``: the CLI exits 2)."""
+
+
+class NotASchedulerError(SchedulerUnreachableError):
+    """Something answers at the address but not as a Dask scheduler (an HTTP server, a port that
+    accepts and stays silent): the handshake did not complete within ``sweeps.CONNECT_TIMEOUT`` seconds.
+    Bad input (an ``ArgumentError``): the address points at the wrong service."""
+
+
+class NoWorkersError(ClusterError, ArgumentError):
+    """The Dask scheduler answered but no worker joined within ``sweeps.WORKER_TIMEOUT`` seconds
+    (bad input too: the address names a cluster that cannot run the sweep)."""
+
+
+# ---------------------------------------------------------------------------- resources
+class MemoryBudgetError(WorkbenchError, MemoryError):
+    """A dense operation would allocate more than the memory budget (``workbench.set_memory_budget``,
+    ``WORKBENCH_MEMORY_BUDGET``); raised *before* allocating. The message gives the bytes needed, the
+    budget, and what to do (the structured path ``apply``/``apply_adjoint``, a shorter trial, a larger budget)."""
+
+
+class LimitError(OutOfRangeError):
+    """A trial length or a trial count beyond the workbench's sane limits (``workbench._limits``;
+    override with an argument or ``WORKBENCH_LIMITS``)."""
 
 
 class UnsafePathError(ArgumentError):

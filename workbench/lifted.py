@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ._limits import check_dense, check_samples, dense_bytes, get_memory_budget
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_int
 from .plants import Plant, PlantLike, as_plant
 
@@ -32,6 +33,11 @@ __all__ = [
 
 #: Trials longer than this are applied by state-space simulation instead of the dense ``G``.
 DENSE_LIMIT = 4000
+
+_STRUCTURED_HINT = (
+    "The structured path needs no dense matrix: LiftedSystem.apply / apply_adjoint / response simulate "
+    "the state-space model (O(N) memory)."
+)
 
 
 def vec(signal: np.ndarray) -> np.ndarray:
@@ -118,6 +124,9 @@ class LiftedSystem:
     def G(self) -> np.ndarray:
         """The ``(N ny, N nu)`` lifted plant matrix (built on first use, then cached)."""
         if "G" not in self._cache:
+            # the gather in block_toeplitz holds an (N, N, ny, nu) block array as large as G itself
+            check_dense("LiftedSystem.G", f"the dense ({self.N * self.ny}, {self.N * self.nu}) lifted plant",
+                        2 * dense_bytes(self.N * self.ny, self.N * self.nu), _STRUCTURED_HINT)
             h = self.plant.markov(self.N + self.r)
             self._cache["G"] = block_toeplitz(h, self.N, self.r)
         return self._cache["G"]
@@ -127,6 +136,10 @@ class LiftedSystem:
         r"""The ``(N ny, N nx)`` map of a state disturbance :math:`w(i)` (added to :math:`x(i+1)`)."""
         if "Gw" not in self._cache:
             p = self.plant
+            check_dense("LiftedSystem.G_disturbance",
+                        f"the dense ({self.N * p.ny}, {self.N * p.nx}) state-disturbance map",
+                        2 * dense_bytes(self.N * p.ny, self.N * p.nx),
+                        "LiftedSystem.response(u, w) simulates the state disturbance without it (O(N) memory).")
             h = Plant(p.A, np.eye(p.nx), p.C, np.zeros((p.ny, p.nx)), p.dt).markov(self.N + self.r)
             # w(l) reaches y(i + r) through h_{i - l + r} for every l < i + r: for r >= 2 that
             # includes r - 1 blocks above the diagonal (the input map G has none: h_k = 0, k < r)
@@ -143,7 +156,12 @@ class LiftedSystem:
         return self._cache["d"]
 
     def _use_dense(self) -> bool:
-        return self.N <= DENSE_LIMIT or "G" in self._cache
+        if "G" in self._cache:
+            return True
+        if self.N > DENSE_LIMIT:
+            return False
+        # a short trial whose dense G would not fit the budget takes the structured path too
+        return 2 * dense_bytes(self.N * self.ny, self.N * self.nu) <= get_memory_budget()
 
     def apply(self, u) -> np.ndarray:
         r""":math:`G \mathbf u` as an ``(N, ny)`` signal (zero initial state)."""
@@ -189,17 +207,20 @@ class LiftedSystem:
         return p.simulate(u_ext, x0=self.x0, w=w_ext).y[self.r :]
 
 
-def lift(plant: PlantLike, N: int, x0=None) -> LiftedSystem:
+def lift(plant: PlantLike, N: int, x0=None, *, max_samples: int | None = None) -> LiftedSystem:
     """Lift a sampled plant over a trial of ``N`` input samples (see :class:`LiftedSystem`).
 
     ``plant`` is a :class:`~workbench.plants.Plant` (a :class:`~workbench.loops.ClosedLoop` too)
     or a discrete python-control ``StateSpace`` / ``TransferFunction`` (:func:`~workbench.plants.as_plant`).
     Raises ``TimeDomainError`` for a continuous plant, ``ArgumentTypeError`` for anything that is
-    not a plant and ``DimensionError`` for a bad ``N`` or ``x0``.
+    not a plant and ``DimensionError`` for a bad ``N`` or ``x0``. ``N`` beyond ``max_samples`` (default
+    ``workbench._limits.MAX_SAMPLES`` = 10**7, or ``WORKBENCH_LIMITS="N=..."``) raises ``LimitError``.
+    The dense ``G`` is built only on first use, within the memory budget (``MemoryBudgetError``
+    otherwise; see ``workbench.set_memory_budget``).
     """
     plant = as_plant(plant, owner="lift")
     plant.require_discrete("lift")
-    N = positive_int("lift", "N", N)
+    N = check_samples("lift", positive_int("lift", "N", N), max_samples)
     x = np.zeros(plant.nx) if x0 is None else as_real_array("lift", "x0", x0).reshape(-1)
     check_shape("lift", "x0", x, (plant.nx,))
     x.setflags(write=False)

@@ -7,21 +7,25 @@ The Dask tests run a two-process ``LocalCluster`` on loopback; they are skipped 
 from __future__ import annotations
 
 import functools
+import http.server
 import importlib.util
 import os
 import socket
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 
 from workbench import KimBien, Plant, lift, run_trials
-from workbench.exceptions import WorkbenchError
+from workbench.exceptions import ArgumentError, WorkbenchError
 from workbench.sweeps import (
     CONNECT_TIMEOUT,
     ClusterError,
     DistributedMissingError,
+    NotASchedulerError,
+    NoWorkersError,
     SchedulerAddressError,
     SchedulerUnreachableError,
     sweep,
@@ -149,7 +153,10 @@ def test_unreachable_scheduler_raises_quickly():
 
 
 @needs_distributed
-@pytest.mark.parametrize("address", ["", "foo://127.0.0.1:8786", "tcp://127.0.0.1", "tcp://127.0.0.1:port"])
+@pytest.mark.parametrize("address", ["", "foo://127.0.0.1:8786", "tcp://127.0.0.1", "tcp://127.0.0.1:port",
+                                     "inproc://127.0.0.1/1/2", "ucx://127.0.0.1:8786", "ws://127.0.0.1:8786",
+                                     "http://127.0.0.1:8787", "tcp://127.0.0.1:0", "tcp://127.0.0.1:70000",
+                                     "127.0.0.1:8786", "tcp://:8786", "tcp://host:8786/path"])
 def test_malformed_address(address):
     with pytest.raises(SchedulerAddressError, match="scheduler") as info:
         sweep(abs, [1, 2], scheduler=address)
@@ -164,3 +171,86 @@ def test_missing_distributed_names_the_extra(monkeypatch):
         sweep(abs, [1, 2], scheduler="tcp://127.0.0.1:8786")
     assert "tcp://127.0.0.1:8786" in str(info.value)
     assert isinstance(info.value, WorkbenchError) and isinstance(info.value, ImportError)
+
+
+# ----------------------------------------------------------------------------- hostile or empty schedulers
+@pytest.fixture
+def http_port():
+    """A real ``http.server`` on loopback (what the dashboard port or a web service looks like)."""
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    server.RequestHandlerClass.log_message = lambda *a: None  # keep the test output quiet
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield server.server_address[1]
+    server.shutdown()
+    server.server_close()
+
+
+@pytest.fixture
+def silent_port():
+    """A loopback port that accepts connections and never says anything."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(8)
+        yield s.getsockname()[1]
+
+
+@needs_distributed
+@pytest.mark.parametrize("which", ["http_port", "silent_port"])
+def test_not_a_scheduler_fails_within_the_timeout(which, request):
+    # distributed.Client(timeout=3) alone waits for ever on a silent port (measured: killed after 120 s)
+    address = f"tcp://127.0.0.1:{request.getfixturevalue(which)}"
+    t0 = time.perf_counter()
+    with pytest.raises(NotASchedulerError, match="did not answer as a Dask scheduler within 0.5 s") as info:
+        sweep(abs, [1, 2], scheduler=address, connect_timeout=0.5)
+    elapsed = time.perf_counter() - t0
+    assert 0.5 <= elapsed < 4.0  # the handshake is waited for, and for no longer than the bound (+ slack)
+    assert repr(address) in str(info.value)
+    assert isinstance(info.value, SchedulerUnreachableError) and isinstance(info.value, ArgumentError)
+
+
+@needs_distributed
+def test_not_a_scheduler_exits_2_from_the_cli(silent_port, tmp_path, capsys):
+    from workbench.cli import main
+
+    problem = os.path.join(os.path.dirname(__file__), "..", "..", "problems", "example_servo.toml")
+    if not os.path.exists(problem):
+        pytest.skip("problems/example_servo.toml is not in the checkout")
+    t0 = time.perf_counter()
+    code = main(["sweep", problem, "--grid", "design.NOILC.R=1e-6,1e-4", "--scheduler", f"tcp://127.0.0.1:{silent_port}",
+                 "--out", str(tmp_path)])
+    assert code == 2
+    assert time.perf_counter() - t0 < CONNECT_TIMEOUT + 10
+    assert "did not answer as a Dask scheduler" in capsys.readouterr().err
+
+
+@needs_distributed
+def test_scheduler_without_workers_fails_after_the_worker_timeout():
+    import distributed
+
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None, worker_dashboard_address=None) as empty:
+        t0 = time.perf_counter()
+        with pytest.raises(NoWorkersError, match="has no workers and none joined within 0.5 s") as info:
+            sweep(abs, [1, 2], scheduler=empty.scheduler_address, worker_timeout=0.5)
+        assert 0.5 <= time.perf_counter() - t0 < 5.0
+        assert isinstance(info.value, ArgumentError) and isinstance(info.value, ClusterError)
+        empty.scale(1)  # a worker joins: the same scheduler now runs the sweep
+        assert sweep(abs, [-3, -1, -2], scheduler=empty.scheduler_address, worker_timeout=30) == [3, 1, 2]
+
+
+@pytest.mark.parametrize(("kwargs", "fragment"), [
+    ({"connect_timeout": 0}, "connect_timeout must be a positive finite number of seconds; got 0"),
+    ({"connect_timeout": float("nan")}, "connect_timeout must be a positive finite"),
+    ({"worker_timeout": float("inf")}, "worker_timeout must be a positive finite number of seconds; got inf"),
+    ({"worker_timeout": -1.0}, "worker_timeout must be a positive finite"),
+])
+def test_bad_timeouts(kwargs, fragment):
+    with pytest.raises(ArgumentError, match=fragment):
+        sweep(abs, [1], scheduler="tcp://127.0.0.1:8786", **kwargs)
+
+
+def test_only_tcp_and_tls_schemes_are_named():
+    with pytest.raises(SchedulerAddressError, match=r"only tcp:// and tls:// are accepted") as info:
+        sweep(abs, [1], scheduler="ucx://127.0.0.1:8786")
+    assert isinstance(info.value, ArgumentError)

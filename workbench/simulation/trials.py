@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from .._limits import check_n_trials
 from .._validation import as_real_array, as_trial_signal, positive_int
 from ..exceptions import (
     ArgumentError,
@@ -343,7 +344,7 @@ def run_trials(
         raise ArgumentTypeError(f"{owner}: operator must be a LearningOperator; got {type(operator).__name__}")
     divergence_threshold = _divergence_threshold(owner, divergence_threshold)
     trial = _as_trial(owner, system, operator, reference)
-    n_trials = positive_int(owner, "n_trials", n_trials)
+    n_trials = check_n_trials(owner, positive_int(owner, "n_trials", n_trials))  # <= 10**5 (WORKBENCH_LIMITS)
     N, nu, ny = trial.N, trial.nu, trial.ny
     if reference is None:
         reference = operator.reference_ if operator.is_designed else None
