@@ -14,7 +14,23 @@ Exit codes, for scripts:
   meet its convergence criteria);
 * 2 - bad input: an unknown problem or report, a malformed problem file (an unstable sampled plant
   included: the criteria need a stable one), bad arguments;
-* 3 - a numerical failure raised by the computation (a solver that did not return an optimum, ...).
+* 3 - a numerical failure raised by the computation (a solver that did not return an optimum, ...);
+* 4 - an internal error: a bug in the workbench (never 1 or 2). One line names it, with the hint
+  "this is a bug in the workbench: please report it with the command line"; the traceback only with
+  ``workbench --debug ...`` or ``WORKBENCH_DEBUG=1``.
+
+How an exception maps to a code (:func:`exit_code`): the workbench's own argument errors
+(``ArgumentError`` and its subclasses, ``ProblemError`` among them, and ``ArgumentTypeError``) are 2; every
+other ``WorkbenchError`` (``SolverFailure``, ``NotDesignedError``, ...) is 3; anything else, a builtin
+``ValueError`` or ``KeyError`` raised inside a computation included, is 4. A ``KeyError``, ``IndexError``,
+``OSError``, ``OverflowError`` or ``RecursionError`` that user input can cause (reading a problem file, the
+CSV/NPZ files of ``step``, the ``--out`` paths, the ``--grid`` fields) is converted where the input is read
+into a ``ProblemError`` / ``ArgumentError`` naming the file, the table and the field, so it is 2.
+
+The commands refuse (exit 2, with a message) what they would otherwise silently accept: ``--trials`` of 0 or
+less, an unknown ``--metric`` (the message lists the table's columns), a repeated ``--grid`` field or a
+non-finite grid value, an empty ``--scheduler``, an ``--out`` that cannot be a folder or file; a sweep in
+which every point fails exits non-zero (2 when every failure is bad input, else 3) and says so.
 
 Progress bars go to stderr, only when it is a terminal, and never with ``--quiet``.
 """
@@ -26,21 +42,29 @@ import copy
 import csv
 import importlib
 import json
+import math
+import os
 import sys
+import traceback
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .exceptions import ArgumentError, ArgumentTypeError, WorkbenchError
+from .exceptions import ArgumentError, ArgumentTypeError, ChoiceError, NonFiniteError, OutOfRangeError, WorkbenchError
 from .problems import PROBLEMS_DIR, Problem, ProblemError, known_problems, load_problem, parse_problem
 
 __all__ = [
-    "EXIT_FAILED", "EXIT_INPUT", "EXIT_NUMERICAL", "EXIT_OK", "check_rows", "main", "parser", "sweep_point",
-    "with_overrides",
+    "BUG_HINT", "EXIT_FAILED", "EXIT_INPUT", "EXIT_INTERNAL", "EXIT_NUMERICAL", "EXIT_OK", "check_rows", "exit_code",
+    "main", "parser", "sweep_point", "with_overrides",
 ]
 
-EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_NUMERICAL = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_NUMERICAL, EXIT_INTERNAL = 0, 1, 2, 3, 4
+#: The one-line hint printed with an internal error (exit 4).
+BUG_HINT = "this is a bug in the workbench: please report it with the command line"
+#: The environment variable that, set to ``1``, prints the traceback of an internal error (as ``--debug``).
+DEBUG_ENV = "WORKBENCH_DEBUG"
 REPO = PROBLEMS_DIR.parent
 
 
@@ -170,6 +194,12 @@ def cmd_check(args) -> int:
 
 
 # ---------------------------------------------------------------------------- run
+def _check_trials(trials: int | None) -> None:
+    """``--trials``: None (the problem's count) or a positive integer, never 0 or negative (refused, not ignored)."""
+    if trials is not None and trials < 1:
+        raise OutOfRangeError(f"--trials must be a positive integer; got {trials}")
+
+
 def _period(problem: Problem, T: float | None, required: bool = False) -> float | None:
     """``--T`` as one of the problem's periods (None when not given, unless ``required`` and there are several)."""
     if T is None:
@@ -205,11 +235,9 @@ def cmd_run(args) -> int:
     from .designs import design_cases, run_case
     from .exceptions import InputGrowthWarning, LearningDivergenceWarning
 
+    _check_trials(args.trials)
     problem = load_problem(args.problem)
     T = _period(problem, args.T)
-    if args.trials is not None and args.trials < 1:
-        print(f"workbench run: --trials must be a positive integer; got {args.trials}", file=sys.stderr)
-        return EXIT_INPUT
     n = args.trials or problem.n_trials
     out = []
     for model_case in design_cases(problem, T=T, design=args.design):
@@ -270,8 +298,8 @@ def _read_signal(path: str, what: str, N: int, width: int, t_grid: np.ndarray, T
                 arr = np.array(data[key], dtype=float)
                 if _TIME_COLUMN in data.files:
                     t = np.array(data[_TIME_COLUMN], dtype=float).reshape(-1)
-        except (OSError, ValueError) as exc:
-            raise ArgumentError(f"--{what} {path}: not a readable NPZ file of numbers ({exc})") from exc
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:  # unreadable, not a zip, pickled
+            raise ArgumentError(f"--{what} {path}: not a readable NPZ file of numbers ({type(exc).__name__}: {exc})") from exc
         if arr.ndim == 1:
             arr = arr[:, None]
         if arr.ndim != 2:
@@ -279,8 +307,11 @@ def _read_signal(path: str, what: str, N: int, width: int, t_grid: np.ndarray, T
         names = [f"{key}{j}" for j in range(arr.shape[1])]
         where = [f"array {key!r} column {j}" for j in range(arr.shape[1])]
     else:
-        with open(p, newline="") as fh:
-            table = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+        try:
+            with open(p, newline="") as fh:
+                table = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:  # unreadable, not text, a malformed or huge field
+            raise ArgumentError(f"--{what} {path}: not a readable CSV text file ({type(exc).__name__}: {exc})") from exc
         if not table:
             raise ArgumentError(f"--{what} {path}: empty file (expected a header row and one row per sample)")
         header = [h.strip() for h in table[0]]
@@ -329,19 +360,35 @@ def _is_number(text: str) -> bool:
     return True
 
 
+def _out_folder(folder: Path) -> Path:
+    """``folder`` (an ``--out`` folder, or the folder of an ``--out`` file) made if missing; an ``OSError`` (a file
+    in the way, no permission, a name too long) is bad input naming the path."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ArgumentError(f"--out {folder}: cannot be made a folder ({type(exc).__name__}: {exc})") from exc
+    return folder
+
+
 def _write_atomically(path: Path, write: Any) -> None:
     """``write(fh)`` into a temporary file next to ``path``, then rename it over ``path`` (never half a file)."""
-    import os
     import tempfile
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    if path.is_dir():
+        raise ArgumentError(f"--out {path}: is a folder (expected a file name ending in .csv or .npz)")
+    _out_folder(path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise ArgumentError(f"--out {path}: cannot write in {path.parent} ({type(exc).__name__}: {exc})") from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):  # a full disk, a name the file system refuses: the --out path, not a bug
+            raise ArgumentError(f"--out {path}: could not be written ({type(exc).__name__}: {exc})") from exc
         raise
 
 
@@ -421,6 +468,8 @@ def cmd_report(args) -> int:
             print(f"workbench report: unknown report {n!r}; reports: {', '.join(studies.report_names())};"
                   f" problems: {', '.join(known_problems())}", file=sys.stderr)
             return EXIT_INPUT
+    if args.out:
+        _out_folder(out_root)  # a file in the way or no permission: bad input naming --out, before any work
     if args.all:
         studies.build_reports(None, out_root)  # every study report, the generic ones, and the index
         return EXIT_OK
@@ -437,15 +486,26 @@ def cmd_report(args) -> int:
 
 # ---------------------------------------------------------------------------- sweep
 def _parse_grid(specs: list[str]) -> dict[str, list[float]]:
-    grid = {}
+    """``--grid field=v1,v2,...`` (repeatable) as ``{field: [v1, v2, ...]}``: each field once, at least one value,
+    every value a finite number (an infinite value would overflow an integer field; NaN compares with nothing)."""
+    grid: dict[str, list[float]] = {}
     for spec in specs:
         field, sep, values = spec.partition("=")
-        if not sep or not field or not values:
+        field = field.strip()
+        if not sep or not field or not values.strip():
             raise ArgumentError(f"--grid expects field=v1,v2,...; got {spec!r}")
+        if field in grid:
+            raise ArgumentError(f"--grid {field}: the field is given twice (once per field: --grid {field}=v1,v2,...)")
         try:
-            grid[field] = [float(v) for v in values.split(",") if v.strip()]
+            vals = [float(v) for v in values.split(",") if v.strip()]
         except ValueError as exc:
             raise ArgumentError(f"--grid {field}: the values must be numbers; got {values!r}") from exc
+        if not vals:
+            raise ArgumentError(f"--grid {field}: no values; got {values!r}")
+        bad = [v for v in vals if not math.isfinite(v)]
+        if bad:
+            raise NonFiniteError(f"--grid {field}: the values must be finite; got {bad[0]} in {values!r}")
+        grid[field] = vals
     return grid
 
 
@@ -476,7 +536,8 @@ def with_overrides(problem: Problem, overrides: dict[str, float]) -> Problem:
 
 
 def sweep_point(task: tuple[str, dict[str, float], int]) -> list[dict]:
-    """One sweep point: the check and the final error of every design (module level: picklable)."""
+    """One sweep point: the check and the final error of every design (module level: picklable). A point that
+    fails has ``point_error`` (the message) and ``point_error_code`` (its exit code, :func:`exit_code`)."""
     from .designs import check_case, design_cases, run_case
 
     path, overrides, n_trials = task
@@ -486,12 +547,13 @@ def sweep_point(task: tuple[str, dict[str, float], int]) -> list[dict]:
         n = n_trials or problem.n_trials  # an overridden n_trials counts
         cases = design_cases(problem)
     except WorkbenchError as exc:  # one bad point must not lose the others
-        return [{**overrides, "design": None, "point_error": str(exc)}]
+        return [{**overrides, "design": None, "point_error": str(exc), "point_error_code": exit_code(exc)}]
     for case in cases:
         try:
             row = {**overrides, **check_case(case)}
         except WorkbenchError as exc:
-            rows.append({**overrides, "design": case.name, "T": case.T, "point_error": str(exc)})
+            rows.append({**overrides, "design": case.name, "T": case.T, "point_error": str(exc),
+                         "point_error_code": exit_code(exc)})
             continue
         try:
             h = run_case(case, n)
@@ -510,6 +572,10 @@ def cmd_sweep(args) -> int:
     from .reporting import OUT_DIR
     from .sweeps import sweep
 
+    _check_trials(args.trials)
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise ArgumentError("--scheduler: an empty address (expected e.g. tcp://host:8786; leave it out to run"
+                            " on local processes)")
     problem = load_problem(args.problem)
     grid = _parse_grid(args.grid)
     fields = list(grid)
@@ -523,18 +589,28 @@ def cmd_sweep(args) -> int:
         warnings.simplefilter("ignore", RuntimeWarning)
         results = sweep(sweep_point, tasks, **kwargs)
     rows = [r for res in results for r in res]
-    out = Path(args.out) if args.out else OUT_DIR / "sweeps" / problem.name
-    out.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))
+    failed = [r for r in rows if r.get("point_error") is not None]
+    numeric = [k for k in keys if k not in fields and k != "point_error_code" and any(
+        isinstance(r.get(k), (int, float)) and not isinstance(r.get(k), bool) for r in rows)]
+    if args.metric not in numeric and len(failed) < len(rows):  # a typo would give an empty heat map
+        raise ChoiceError(f"--metric {args.metric!r}: not a numeric column of the sweep table; columns:"
+                          f" {', '.join(numeric)}")
+    out = _out_folder(Path(args.out) if args.out else OUT_DIR / "sweeps" / problem.name)
     with open(out / "sweep.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
     (out / "sweep.json").write_text(json.dumps({"problem": problem.name, "grid": grid, "rows": rows}, indent=2,
                                                default=float) + "\n")
-    if len(fields) == 2:
+    if len(fields) == 2 and len(failed) < len(rows):
         _heat_maps(out, rows, fields, grid, args.metric)
     print(f"sweep: {len(points)} points x {len(rows) // max(len(points), 1)} designs -> {out}")
+    if rows and len(failed) == len(rows):  # nothing computed: say so, and never exit 0
+        codes = {r.get("point_error_code", EXIT_NUMERICAL) for r in failed}
+        print(f"workbench sweep: every sweep point failed ({len(points)} points); the first: {failed[0]['point_error']}",
+              file=sys.stderr)
+        return EXIT_INPUT if codes == {EXIT_INPUT} else EXIT_NUMERICAL
     return EXIT_OK
 
 
@@ -549,7 +625,7 @@ def _heat_maps(out: Path, rows: list[dict], fields: list[str], grid: dict[str, l
     for ax, (d, T) in zip(axes[0], designs, strict=True):
         Z = np.full((len(grid[fields[1]]), len(grid[fields[0]])), np.nan)
         for r in rows:
-            if r.get("design") == d and r.get("T") == T and r.get(metric) is not None:
+            if r.get("design") == d and r.get("T") == T and isinstance(r.get(metric), (int, float)):
                 Z[grid[fields[1]].index(r[fields[1]]), grid[fields[0]].index(r[fields[0]])] = r[metric]
         im = ax.imshow(Z, origin="lower", aspect="auto",
                        extent=(min(grid[fields[0]]), max(grid[fields[0]]), min(grid[fields[1]]), max(grid[fields[1]])))
@@ -576,11 +652,14 @@ def cmd_schema(args) -> int:
 # ---------------------------------------------------------------------------- main
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="workbench", description=__doc__.split("\n\n")[0],
-                                 epilog="exit codes: 0 done, 1 an expected value not met, 2 bad input, 3 numerical failure",
+                                 epilog="exit codes: 0 done, 1 an expected value not met (or a --strict failure), 2 bad input,"
+                                        " 3 numerical failure, 4 internal error (a bug: please report it; --debug"
+                                        f" or {DEBUG_ENV}=1 shows the traceback)",
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     from ._version import __version__
 
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    ap.add_argument("--debug", action="store_true", help=f"the traceback of an internal error (or {DEBUG_ENV}=1)")
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the problems and reports there are")
     c = sub.add_parser("check", help="the stability criteria of a problem's designs")
@@ -631,19 +710,45 @@ COMMANDS = {"list": cmd_list, "check": cmd_check, "run": cmd_run, "step": cmd_st
             "sweep": cmd_sweep, "schema": cmd_schema}
 
 
+def exit_code(exc: BaseException) -> int:
+    """The exit code of an exception that ended a command (the contract of the module docstring).
+
+    ``ArgumentError`` (``ProblemError``, ``DimensionError``, ...) and ``ArgumentTypeError`` are bad input
+    (:data:`EXIT_INPUT`, 2); any other ``WorkbenchError`` is a numerical failure (:data:`EXIT_NUMERICAL`, 3);
+    everything else is a bug (:data:`EXIT_INTERNAL`, 4): user input that can raise a builtin error is
+    converted where it is read, so a builtin ``ValueError``, ``KeyError``, ... reaching here is the
+    workbench's fault, never "bad input".
+    """
+    if isinstance(exc, (ArgumentError, ArgumentTypeError)):
+        return EXIT_INPUT
+    if isinstance(exc, WorkbenchError):
+        return EXIT_NUMERICAL
+    return EXIT_INTERNAL
+
+
+def _debug(args: argparse.Namespace) -> bool:
+    return bool(getattr(args, "debug", False)) or os.environ.get(DEBUG_ENV, "") == "1"
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run a command; returns its exit code (0 done, 1 an expected value not met, 2 bad input, 3 numerical
+    failure, 4 internal error: :func:`exit_code`). Argument-syntax errors exit 2 through ``argparse``."""
     args = parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except (ArgumentError, ArgumentTypeError) as exc:  # bad input: a problem file, an argument (ProblemError too)
-        print(f"workbench {args.command}: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except WorkbenchError as exc:  # raised by the computation: numerical
-        print(f"workbench {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return EXIT_NUMERICAL
-    except (ValueError, TypeError) as exc:  # our own argument checks
-        print(f"workbench {args.command}: {exc}", file=sys.stderr)
-        return EXIT_INPUT
+    except Exception as exc:  # noqa: BLE001 - every exception gets its code of the contract
+        code = exit_code(exc)
+        if code == EXIT_INPUT:  # bad input: a problem file, an argument (ProblemError too)
+            print(f"workbench {args.command}: {exc}", file=sys.stderr)
+        elif code == EXIT_NUMERICAL:  # raised by the computation
+            print(f"workbench {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        else:  # a bug: one line and the hint; the traceback only when asked for
+            if _debug(args):
+                traceback.print_exception(exc, file=sys.stderr)
+            text = str(exc).splitlines()[0] if str(exc) else ""
+            print(f"workbench {args.command}: internal error {type(exc).__name__}: {text} ({BUG_HINT}"
+                  + ("" if _debug(args) else f"; --debug or {DEBUG_ENV}=1 shows the traceback") + ")", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

@@ -1341,10 +1341,19 @@ def load_problem(name_or_path: str | Path) -> Problem:
     if not p.is_file():
         raise ProblemError(f"no problem file {str(p)!r}; known problems: {', '.join(known_problems())}")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ProblemError(f"{p}: not valid TOML: {exc}") from exc
-    return parse_problem(p, data)
+    except UnicodeDecodeError as exc:  # user input, not a bug: the file's bytes are not UTF-8 text
+        raise ProblemError(f"{p}: not UTF-8 text (TOML files are UTF-8): {exc}") from exc
+    except OSError as exc:  # unreadable: permissions, a vanished file, a device
+        raise ProblemError(f"{p}: cannot be read ({type(exc).__name__}: {exc})") from exc
+    except RecursionError as exc:  # arrays or inline tables nested beyond the parser's stack
+        raise ProblemError(f"{p}: values nested too deeply to parse") from exc
+    try:
+        return parse_problem(p, data)
+    except RecursionError as exc:  # a tree of tables nested beyond the validators' stack
+        raise ProblemError(f"{p}: tables or arrays nested too deeply (a problem file is a few tables deep)") from exc
 
 
 def __getattr__(name: str) -> Any:
