@@ -1,0 +1,248 @@
+"""Issue 13, section 6: a table of bad inputs across the API, the command line and problem files.
+
+Each row is ``(what, input, expected error class, message fragment, exit code)``: an API row is a
+callable that must raise the class with the fragment in its message; a CLI row is an argv for
+``workbench.cli.main`` (``{small}`` is a valid small problem file, ``{bad}`` the row's problem text)
+that must exit with the code and print the fragment on stderr; a problem-file row is TOML text that
+``load_problem`` must refuse with ``ProblemError`` naming the table and field. Rows whose right
+behaviour another engineer of issue 13 is building are marked ``xfail(strict=False)`` with the section.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import workbench as wb
+from workbench import exceptions as X
+from workbench import polynomials, sweeps
+
+S3 = "issue 13 section 3 (EXITCODES): "
+S4 = "issue 13 section 4 (LIMITS): "
+S5 = "issue 13 section 5 (NUMBERS): "
+
+
+def xf(reason: str):
+    """The mark of a row whose right behaviour another engineer is building."""
+    return pytest.mark.xfail(strict=False, reason=reason)
+
+
+# ---------------------------------------------------------------------------- API fixtures (small, cheap)
+def _plant():
+    return wb.Plant.from_ss([[0, 1], [-2, -3]], [[0], [1]], [[1, 0]]).discretize(0.1)
+
+
+def _trial(N=20):
+    return wb.lift(_plant(), N)
+
+
+def _H():
+    return wb.LearningFilter.from_tf([1.0, 0.0], [1.0], dt=0.1)
+
+
+def _run(op, n=3, **kw):
+    t = _trial()
+    return wb.run_trials(t, op.design(t), reference=lambda s: s, n_trials=n, **kw)
+
+
+def _norm_opt(**kw):
+    t = _trial()
+    op = wb.NormOptimal(**kw).design(t, np.ones((20, 1)))
+    e = np.ones((20, 1))
+    return op.update(np.zeros((20, 1)), e)
+
+
+def _cvxpy_quiet(call, *args, **kw):
+    """``call`` without cvxpy's own "Solution may be inaccurate" UserWarning (the workbench's error is the row)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+        return call(*args, **kw)
+
+
+def _diverge():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", wb.LearningDivergenceWarning)
+        return _run(wb.PType(1e6), n=30)
+
+
+def _bounded(expr: str, timeout: float = 8.0):
+    """Evaluate ``expr`` in a child interpreter (``wb`` and ``X`` imported) and re-raise its error class and
+    message here; a call that does not return within ``timeout`` seconds raises ``TimeoutError``."""
+    code = ("import sys, workbench as wb\nfrom workbench import exceptions as X\n"
+            f"try:\n    {expr}\nexcept Exception as exc:\n"
+            "    print(type(exc).__name__); print(exc); sys.exit(0)\nprint('returned')")
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout).stdout
+    except subprocess.TimeoutExpired as exc:
+        raise TimeoutError(f"{expr} did not return within {timeout} s") from exc
+    name, _, message = out.partition("\n")
+    raise getattr(X, name, RuntimeError)(message.strip() or out)
+
+
+A1 = [[0.5]]
+API = [
+    # ---- plants: shapes, NaN/inf, improper, periods
+    ("from_ss A not square", lambda: wb.Plant.from_ss([[1, 2]], [[1]], [[1]]), X.DimensionError, "A"),
+    ("from_ss B rows", lambda: wb.Plant.from_ss(A1, [[1], [1]], [[1]]), X.DimensionError, "B"),
+    ("from_ss C columns", lambda: wb.Plant.from_ss(A1, [[1]], [[1, 1]]), X.DimensionError, "C"),
+    ("from_ss D shape", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], [[1, 2]]), X.DimensionError, "D"),
+    ("from_ss A NaN", lambda: wb.Plant.from_ss([[np.nan]], [[1]], [[1]]), X.NonFiniteError, "A"),
+    ("from_ss B inf", lambda: wb.Plant.from_ss(A1, [[np.inf]], [[1]]), X.NonFiniteError, "B"),
+    ("from_ss C NaN", lambda: wb.Plant.from_ss(A1, [[1]], [[np.nan]]), X.NonFiniteError, "C"),
+    ("from_ss dt zero", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=0.0), X.OutOfRangeError, "dt"),
+    ("from_ss dt negative", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=-1.0), X.OutOfRangeError, "dt"),
+    ("from_ss dt NaN", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=np.nan), X.ArgumentError, "dt"),
+    ("from_ss dt inf", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=np.inf), X.ArgumentError, "dt"),
+    ("from_ss dt=True", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=True), X.ArgumentTypeError, "dt=True"),
+    ("from_ss A string", lambda: wb.Plant.from_ss("abc", [[1]], [[1]]), X.ArgumentError, "A"),
+    ("from_tf improper", lambda: wb.Plant.from_tf([1, 0, 0], [1, 1]), X.ImproperError, "proper"),
+    ("from_tf zero den", lambda: wb.Plant.from_tf([1], [0.0]), X.ArgumentError, "den"),
+    ("from_tf empty den", lambda: wb.Plant.from_tf([1], []), X.ArgumentError, "den"),
+    ("from_tf empty num", lambda: wb.Plant.from_tf([], [1, 1]), X.ArgumentError, "num"),
+    ("from_tf NaN num", lambda: wb.Plant.from_tf([np.nan], [1, 1]), X.NonFiniteError, "num"),
+    ("from_tf inf den", lambda: wb.Plant.from_tf([1], [1, np.inf]), X.NonFiniteError, "den"),
+    ("from_tf complex", lambda: wb.Plant.from_tf([1j], [1, 1]), X.ArgumentError, "num"),
+    ("from_tf dt negative", lambda: wb.Plant.from_tf([1], [1, 0.5], dt=-0.1), X.OutOfRangeError, "dt"),
+    ("discretize T zero", lambda: wb.Plant.from_tf([1], [1, 1]).discretize(0.0), X.OutOfRangeError, "T"),
+    ("discretize T negative", lambda: wb.Plant.from_tf([1], [1, 1]).discretize(-0.1), X.OutOfRangeError, "T"),
+    ("discretize T NaN", lambda: wb.Plant.from_tf([1], [1, 1]).discretize(np.nan), X.ArgumentError, "T"),
+    ("discretize method", lambda: wb.Plant.from_tf([1], [1, 1]).discretize(0.1, method="magic"),
+     X.ChoiceError, "magic"),
+    ("discretize twice", lambda: _plant().discretize(0.1), X.TimeDomainError, "discrete"),
+    ("discretize T=1e-300", lambda: wb.Plant.from_tf([1], [1, 1]).discretize(1e-300), X.ArgumentError,
+     "period is too small"),
+    # ---- lifting
+    ("lift N zero", lambda: wb.lift(_plant(), 0), X.OutOfRangeError, "N"),
+    ("lift N negative", lambda: wb.lift(_plant(), -5), X.OutOfRangeError, "N"),
+    ("lift N float", lambda: wb.lift(_plant(), 2.5), X.ArgumentTypeError, "N must be a positive integer"),
+    ("lift continuous", lambda: wb.lift(wb.Plant.from_tf([1], [1, 1]), 10), X.TimeDomainError, "continuous"),
+    ("lift x0 shape", lambda: wb.lift(_plant(), 10, x0=[1, 2, 3]), X.DimensionError, "x0"),
+    ("lift x0 NaN", lambda: wb.lift(_plant(), 10, x0=[np.nan, 0]), X.NonFiniteError, "x0"),
+    ("lift not a plant", lambda: wb.lift("plant", 10), X.ArgumentTypeError, "plant"),
+    ("lift zero relative degree", lambda: wb.lift(wb.Plant.from_ss(A1, [[0]], [[0]], dt=0.1), 10),
+     X.DimensionError, "zero transfer function"),
+    # ---- learning laws
+    ("PType gain NaN", lambda: wb.PType(np.nan), X.NonFiniteError, "gain"),
+    ("PType gain inf", lambda: wb.PType(np.inf), X.NonFiniteError, "gain"),
+    ("PType gain string", lambda: wb.PType("big"), X.ArgumentError, "gain"),
+    ("PType gain shape", lambda: wb.PType(np.ones((2, 2))).design(_trial()), X.DimensionError, "p must have shape (1, 1)"),
+    ("PDType d NaN", lambda: wb.PDType(1.0, np.nan), X.NonFiniteError, "d"),
+    ("KimBien time", lambda: wb.KimBien(0.5, time="sometimes"), X.ChoiceError, "sometimes"),
+    ("KimBien gamma NaN", lambda: wb.KimBien(np.nan), X.NonFiniteError, "gamma"),
+    ("update before design", lambda: wb.PType(1.0).update(np.zeros((20, 1)), np.zeros((20, 1))),
+     X.NotDesignedError, "design"),
+    ("update u shape", lambda: wb.PType(1.0).design(_trial()).update(np.zeros((7, 1)), np.zeros((20, 1))),
+     X.DimensionError, "u"),
+    ("update e shape", lambda: wb.PType(1.0).design(_trial()).update(np.zeros((20, 1)), np.zeros((3, 1))),
+     X.DimensionError, "e"),
+    ("update e NaN", lambda: wb.PType(1.0).design(_trial()).update(np.zeros((20, 1)), np.full((20, 1), np.nan)),
+     X.NonFiniteError, "e"),
+    ("design not lifted", lambda: wb.PType(1.0).design("trial"), X.ArgumentTypeError, "LiftedSystem"),
+    ("Gradient step negative", lambda: wb.Gradient(step=-1.0), X.OutOfRangeError, "step"),
+    ("Gradient step NaN", lambda: wb.Gradient(step=np.nan), X.ArgumentError, "step"),
+    ("NormOptimal R negative", lambda: wb.NormOptimal(R=-1.0), X.ArgumentError, "R"),
+    ("NormOptimal Q NaN", lambda: wb.NormOptimal(Q=np.nan), X.NonFiniteError, "Q"),
+    ("NormOptimal formulation", lambda: wb.NormOptimal(formulation="fast"), X.ChoiceError, "fast"),
+    ("NormOptimal bounds reversed", lambda: _norm_opt(bounds=(1.0, -1.0)), X.InfeasibleError, "lower 1 > upper -1"),
+    ("InputBounds reversed", lambda: _norm_opt(bounds=wb.InputBounds(1.0, -1.0)), X.InfeasibleError,
+     "lower 1 > upper -1"),
+    ("InputBounds NaN", lambda: _norm_opt(bounds=wb.InputBounds(np.nan, 1.0)), X.NonFiniteError, "bounds.lower"),
+    ("NormOptimal unknown solver", lambda: _norm_opt(solver="NOPE", bounds=(-1, 1)), X.SolverFailure, "NOPE"),
+    ("NormOptimal infeasible output bounds", lambda: _norm_opt(bounds=(-1e-3, 1e-3), output_bounds=(0.5, 1.0)),
+     X.InfeasibleError, "infeasible"),
+    ("NormOptimal contradictory rate", lambda: _norm_opt(bounds=(0.5, 1.0), rate_bounds=(0.1, 0.2)),
+     X.InfeasibleError, "infeasible"),
+    ("NormOptimal max_iter 1", lambda: _cvxpy_quiet(_norm_opt, bounds=(-1, 1), solver_options={"max_iter": 1}),
+     X.SolverFailure, "max_iter"),
+    pytest.param("NormOptimal huge bounds", lambda: _norm_opt(bounds=(-1e8, 1e8), Q=1e14), X.SolverFailure,
+                 "u = 0", marks=xf(S5 + "InfeasibleError only when certified on a scaled programme")),
+    ("ModelInverse rho negative", lambda: wb.ModelInverse(rho=-1.0), X.OutOfRangeError, "rho"),
+    ("ModelInverse gain NaN", lambda: wb.ModelInverse(gain=np.nan), X.ArgumentError, "gain"),
+    ("OptimalFilter n_causal negative", lambda: wb.OptimalFilter(n_causal=-1, n_noncausal=1), X.OutOfRangeError,
+     "n_causal"),
+    ("OptimalFilter max_iter 1", lambda: _cvxpy_quiet(wb.OptimalFilter(n_causal=5, n_noncausal=1,
+                                                                       solver_options={"max_iter": 1}).design,
+                                                      _trial()),
+     X.SolverFailure, "max_iter"),
+    # ---- trials
+    ("run_trials n_trials zero", lambda: _run(wb.PType(1.0), n=0), X.OutOfRangeError, "n_trials"),
+    ("run_trials n_trials negative", lambda: _run(wb.PType(1.0), n=-2), X.OutOfRangeError, "n_trials"),
+    ("run_trials reference shape", lambda: wb.run_trials(_trial(), wb.PType(1.0).design(_trial()),
+                                                         reference=np.ones(7)), X.DimensionError, "reference"),
+    ("run_trials reference NaN", lambda: wb.run_trials(_trial(), wb.PType(1.0).design(_trial()),
+                                                       reference=np.full(20, np.nan)), X.NonFiniteError,
+     "reference"),
+    ("run_trials u0 shape", lambda: _run(wb.PType(1.0), u0=np.ones((3, 1))), X.DimensionError, "u0"),
+    ("run_trials threshold NaN", lambda: _run(wb.PType(1.0), divergence_threshold=np.nan), X.ArgumentError,
+     "divergence_threshold"),
+    ("run_trials threshold negative", lambda: _run(wb.PType(1.0), divergence_threshold=-1.0), X.ArgumentError,
+     "divergence_threshold"),
+    ("run_trials diverging learning", _diverge, wb.LearningDivergenceWarning, "diverged"),
+    ("run_trials operator type", lambda: wb.run_trials(_trial(), "PType"), X.ArgumentTypeError, "operator"),
+    # ---- stability
+    ("criterion continuous plant", lambda: wb.learning_criterion(wb.Plant.from_tf([1], [1, 1]), _H()),
+     X.TimeDomainError, "continuous"),
+    ("criterion method", lambda: wb.learning_criterion(_plant(), _H(), method="guess"), X.ChoiceError, "guess"),
+    ("criterion n_grid zero", lambda: wb.learning_criterion(_plant(), _H(), method="grid", n_grid=0),
+     X.OutOfRangeError, "n_grid"),
+    ("criterion dt mismatch", lambda: wb.learning_criterion(_plant(), wb.LearningFilter.from_tf([1], [1], dt=0.2)),
+     X.TimeDomainError, "dt"),
+    ("criterion unstable plant", lambda: wb.learning_criterion(wb.Plant.from_tf([1], [1, -2], dt=0.1), _H()),
+     X.UnstableSystemError, "unstable"),
+    ("LearningFilter dt zero", lambda: wb.LearningFilter.from_tf([1], [1], dt=0.0), X.OutOfRangeError, "dt"),
+    ("LearningFilter NaN", lambda: wb.LearningFilter.from_tf([np.nan], [1], dt=0.1), X.NonFiniteError, "num"),
+    ("lifted_criteria shapes", lambda: wb.lifted_criteria(np.eye(3), np.eye(4)), X.DimensionError, "L0"),
+    pytest.param("lifted_criteria NaN", lambda: wb.lifted_criteria(np.full((2, 2), np.nan), np.eye(2)),
+                 X.NonFiniteError, "G", marks=xf("issue 13 section 6 (unowned, stability.py): NaN reaches LAPACK,"
+                                                 " numpy's LinAlgError instead of a named error")),
+    # today this loops for ever (a negative horizon makes the bracket search diverge): run in a child with a timeout
+    pytest.param("kim_bien_conditions horizon", lambda: _bounded(
+        "wb.kim_bien_conditions(wb.Plant.from_tf([1], [1, 1]), 0.5, 0, 0, 0, horizon=-1.0)"), X.OutOfRangeError,
+        "horizon", marks=xf(S4 + "nothing hangs: a negative continuous horizon loops in kim_bien_conditions")),
+    # ---- polynomials
+    ("coprimeness common zero", lambda: polynomials.bezout([1, -0.5], [1, -0.5, 0], [1, 0, 0]),
+     X.CoprimenessError, "0.5"),
+    ("bezout both zero", lambda: polynomials.bezout([0.0], [0.0], [1.0]), X.ArgumentError, "g1"),
+    ("coprimeness NaN", lambda: polynomials.coprimeness([np.nan, 1], [1, 2]), X.NonFiniteError, "g1"),
+    ("coprimeness tol negative", lambda: polynomials.coprimeness([1, 1], [1, 2], tol=-1.0), X.ArgumentError,
+     "tol must be a finite non-negative number"),
+    ("sylvester matrix input", lambda: polynomials.sylvester(np.eye(2), [1, 2]), X.DimensionError, "g1"),
+    ("poly_from_roots lone complex", lambda: polynomials.poly_from_roots([1 + 1j]), X.ConjugatePairError, "conjugate"),
+    # ---- loops
+    ("PID kp NaN", lambda: wb.PID(np.nan), X.NonFiniteError, "kp"),
+    ("PID tf negative", lambda: wb.PID(1.0, kd=1.0, tf=-1.0), X.OutOfRangeError, "tf"),
+    ("ClosedLoop learn_at", lambda: wb.ClosedLoop(wb.Plant.from_tf([1], [1, 1]), wb.PID(1.0), learn_at="middle"),
+     X.ChoiceError, "middle"),
+    ("ClosedLoop plant type", lambda: wb.ClosedLoop("plant", wb.PID(1.0)), X.ArgumentTypeError, "plant"),
+    # ---- schedulers
+    ("sweep scheduler http", lambda: sweeps.sweep(abs, [1, 2], scheduler="http://127.0.0.1:8787"),
+     X.SchedulerAddressError, "http"),
+    ("sweep scheduler no port", lambda: sweeps.sweep(abs, [1, 2], scheduler="tcp://127.0.0.1"),
+     X.SchedulerAddressError, "port"),
+    ("sweep scheduler bad port", lambda: sweeps.sweep(abs, [1, 2], scheduler="tcp://127.0.0.1:99999"),
+     X.SchedulerAddressError, "port"),
+    ("sweep scheduler empty", lambda: sweeps.sweep(abs, [1, 2], scheduler=""), X.SchedulerAddressError, "got ''"),
+    ("sweep scheduler unreachable", lambda: sweeps.sweep(abs, [1, 2], scheduler="tcp://127.0.0.1:9"),
+     X.SchedulerUnreachableError, "127.0.0.1"),
+    ("sweep workers zero", lambda: sweeps.sweep(abs, [1, 2], workers=0), X.OutOfRangeError, "workers"),
+]
+
+
+def _api_param(row):
+    return row if hasattr(row, "marks") else pytest.param(*row, id=row[0])
+
+
+@pytest.mark.parametrize(("what", "call", "error", "fragment"), [_api_param(r) for r in API])
+def test_api_refuses(what, call, error, fragment):
+    if issubclass(error, Warning):
+        with pytest.raises(error, match=re.escape(fragment)):
+            call()
+        return
+    with pytest.raises(error) as info:
+        call()
+    assert fragment.lower() in str(info.value).lower(), f"{what}: {info.value}"
