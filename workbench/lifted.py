@@ -197,7 +197,9 @@ class LiftedSystem:
         if w is not None:
             w = as_real_array("LiftedSystem.response", "w", w)
             check_shape("LiftedSystem.response", "w", w, (self.N, p.nx))
-        if self._use_dense():
+        # the dense path only when the disturbance map fits the budget too (else simulate, O(N) memory)
+        w_fits = w is None or "Gw" in self._cache or 2 * dense_bytes(self.N * p.ny, self.N * p.nx) <= get_memory_budget()
+        if self._use_dense() and w_fits:
             y = self.G @ vec(u) + self.d
             if w is not None:
                 y = y + self.G_disturbance @ vec(w)

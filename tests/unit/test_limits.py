@@ -176,3 +176,21 @@ def test_arm_trial_graph_does_not_grow_with_the_trial():
     # around a step of several hundred; unrolled, the trial would be about N times the step
     assert max(sizes.values()) <= 64, sizes
     assert step > 64
+
+
+def test_response_with_a_disturbance_simulates_when_only_G_fits():
+    N = 800
+    A, B, C = np.array([[0.5, 0.1], [0.0, 0.7]]), np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]])
+    lifted = lift(Plant.from_ss(A, B, C, dt=0.01), N)
+    r = lifted.r
+    workbench.set_memory_budget(2 * 8 * N * N + 8 * N * N)  # G (N x N) fits, G_w (N x 2N) does not
+    rng = np.random.default_rng(1)
+    u, w = rng.standard_normal((N, 1)), rng.standard_normal((N, 2))
+    y = lifted.response(u, w)
+    assert "Gw" not in lifted._cache
+    # scipy on x(k+1) = A x + B u + w, y = C x: u(i) pairs with y(i + r)
+    _, y_ref, _ = scipy.signal.dlsim((A, np.hstack([B, np.eye(2)]), C, np.zeros((1, 3)), 0.01),
+                                     np.vstack([np.hstack([u, w]), np.zeros((r, 3))]))
+    np.testing.assert_allclose(y, y_ref[r:], rtol=1e-10, atol=1e-12)
+    with pytest.raises(MemoryBudgetError, match="response\\(u, w\\) simulates the state disturbance"):
+        _ = lifted.G_disturbance
