@@ -10,6 +10,7 @@ import functools
 import http.server
 import importlib.util
 import os
+import shutil
 import socket
 import sys
 import threading
@@ -254,3 +255,30 @@ def test_only_tcp_and_tls_schemes_are_named():
     with pytest.raises(SchedulerAddressError, match=r"only tcp:// and tls:// are accepted") as info:
         sweep(abs, [1], scheduler="ucx://127.0.0.1:8786")
     assert isinstance(info.value, ArgumentError)
+
+
+@needs_distributed
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is needed to make a test certificate")
+def test_tls_scheduler_with_security_passed_through(tmp_path):
+    import subprocess
+
+    import distributed
+    from distributed.security import Security
+
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+                    "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
+                   check=True, capture_output=True, timeout=60)
+    pem = {f"tls_{who}_{what}": str(path) for who in ("client", "scheduler", "worker")
+           for what, path in (("cert", cert), ("key", key))}
+    security = Security(tls_ca_file=str(cert), require_encryption=True, **pem)
+    with distributed.LocalCluster(n_workers=1, processes=False, protocol="tls", host="127.0.0.1", security=security,
+                                  dashboard_address=None, worker_dashboard_address=None) as tls_cluster:
+        address = tls_cluster.scheduler_address
+        assert address.startswith("tls://")
+        assert sweep(abs, [-4, 2, -1], scheduler=address, security=security) == [4, 2, 1]
+        # without the certificates: a clear, bounded refusal, never a hang
+        t0 = time.perf_counter()
+        with pytest.raises(NotASchedulerError, match="pass security="):
+            sweep(abs, [1], scheduler=address, connect_timeout=1.0)
+        assert time.perf_counter() - t0 < 5.0
