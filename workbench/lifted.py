@@ -122,7 +122,11 @@ class LiftedSystem:
 
     @property
     def G(self) -> np.ndarray:
-        """The ``(N ny, N nu)`` lifted plant matrix (built on first use, then cached)."""
+        """The ``(N ny, N nu)`` lifted plant matrix (built on first use, then cached).
+
+        Building it holds about ``2 * 8 (N ny)(N nu)`` bytes; beyond the memory budget
+        (``workbench.set_memory_budget``) it raises ``MemoryBudgetError`` before allocating.
+        """
         if "G" not in self._cache:
             # the gather in block_toeplitz holds an (N, N, ny, nu) block array as large as G itself
             check_dense("LiftedSystem.G", f"the dense ({self.N * self.ny}, {self.N * self.nu}) lifted plant",
