@@ -93,7 +93,7 @@ def built(tmp_path: Path) -> Path:
 
 
 def test_report_writes_a_self_contained_index_html(built: Path):
-    for name in ("report.md", "index.html", "numbers.json", "sine.png"):
+    for name in ("report.md", "index.html", "numbers.json", "timings.json", "sine.png"):
         assert (built / name).is_file(), name
     numbers = json.loads((built / "numbers.json").read_text())
     assert numbers["rate"] == 0.123456 and numbers["series"] == [0, 1, 2] and "versions" in numbers
@@ -103,6 +103,10 @@ def test_report_writes_a_self_contained_index_html(built: Path):
     tags = [t for t, _ in parsed.tags]
     assert parsed.title == TITLE
     assert "h1" in tags and "h2" in tags and "style" in tags
+    # no script can run in the page: a Content-Security-Policy that allows none, images only as data URIs
+    csp = [a for t, a in parsed.tags if t == "meta" and a.get("http-equiv") == "Content-Security-Policy"]
+    assert len(csp) == 1 and "script-src 'none'" in (csp[0]["content"] or "") and "script" not in tags
+    assert "img-src data:" in (csp[0]["content"] or "")
 
     # the markdown table became an HTML table with the header and the formatted cells
     html_text = page.read_text(encoding="utf-8")
