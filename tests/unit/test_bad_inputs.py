@@ -19,8 +19,11 @@ import numpy as np
 import pytest
 
 import workbench as wb
+from tests.unit.test_problems_schema import GOOD
 from workbench import exceptions as X
 from workbench import polynomials, sweeps
+from workbench.cli import EXIT_FAILED, EXIT_INPUT, main
+from workbench.problems import load_problem
 
 S3 = "issue 13 section 3 (EXITCODES): "
 S4 = "issue 13 section 4 (LIMITS): "
@@ -246,3 +249,202 @@ def test_api_refuses(what, call, error, fragment):
     with pytest.raises(error) as info:
         call()
     assert fragment.lower() in str(info.value).lower(), f"{what}: {info.value}"
+
+
+# ---------------------------------------------------------------------------- problem files
+def _mut(old: str, new: str) -> str:
+    """GOOD with one change (the change must apply: a stale row is a broken row)."""
+    assert old in GOOD, old
+    return GOOD.replace(old, new, 1)
+
+
+FILES = [
+    ("not TOML", "[problem\nname = 1", "not valid TOML"),
+    ("empty file", "", "problem"),
+    ("binary junk", "\x00\x01\x02", "not valid TOML"),
+    ("duplicate key", _mut('name = "mine"', 'name = "mine"\nname = "again"'), "not valid TOML"),
+    ("no plant", _mut("[plant]\nnum = [20.0]\nden = [1.0, 12.0, 20.0]\n", ""), "plant"),
+    ("no sampling", _mut("[sampling]\nT = 0.01\n", ""), "sampling"),
+    ("no trial", _mut("[trial]\nduration = 1.0\nn_trials = 5\n", ""), "trial"),
+    ("no reference", _mut('[reference]\nkind = "polynomial"\ncoefficients = [1.0, 0.0]\n', ""), "reference"),
+    ("no sources", GOOD.split("[sources]")[0], "sources"),
+    ("name missing", _mut('name = "mine"\n', ""), "name"),
+    ("name a number", _mut('name = "mine"', "name = 3"), "name"),
+    ("unknown table", GOOD + "\n[mystery]\nx = 1\n", "mystery"),
+    ("unknown plant key", _mut("num = [20.0]", "num = [20.0]\nzeros = [1.0]"), "zeros"),
+    ("unknown design key", _mut("p = 5.0", "p = 5.0\nturbo = true"), "turbo"),
+    ("num a string", _mut("num = [20.0]", 'num = "twenty"'), "num"),
+    ("num empty", _mut("num = [20.0]", "num = []"), "num"),
+    ("den empty", _mut("den = [1.0, 12.0, 20.0]", "den = []"), "den"),
+    ("den zero", _mut("den = [1.0, 12.0, 20.0]", "den = [0.0]"), "den"),
+    ("num nan", _mut("num = [20.0]", "num = [nan]"), "num"),
+    ("den inf", _mut("den = [1.0, 12.0, 20.0]", "den = [1.0, inf, 20.0]"), "den"),
+    ("num bool", _mut("num = [20.0]", "num = [true]"), "num"),
+    ("num nested", _mut("num = [20.0]", "num = [[[20.0]]]"), "num"),
+    ("improper plant", _mut("num = [20.0]", "num = [1.0, 2.0, 3.0, 4.0]"), "proper"),
+    ("T zero", _mut("T = 0.01", "T = 0.0"), "T"),
+    ("T negative", _mut("T = 0.01", "T = -0.01"), "T"),
+    ("T nan", _mut("T = 0.01", "T = nan"), "T"),
+    ("T inf", _mut("T = 0.01", "T = inf"), "T"),
+    ("T string", _mut("T = 0.01", 'T = "fast"'), "T"),
+    ("T bool", _mut("T = 0.01", "T = true"), "T"),
+    ("T date", _mut("T = 0.01", "T = 1979-05-27"), "T"),
+    ("duration zero", _mut("duration = 1.0", "duration = 0.0"), "duration"),
+    ("duration negative", _mut("duration = 1.0", "duration = -1.0"), "duration"),
+    ("duration nan", _mut("duration = 1.0", "duration = nan"), "duration"),
+    ("n_trials zero", _mut("n_trials = 5", "n_trials = 0"), "n_trials"),
+    ("n_trials negative", _mut("n_trials = 5", "n_trials = -3"), "n_trials"),
+    ("n_trials float", _mut("n_trials = 5", "n_trials = 2.5"), "n_trials"),
+    ("n_trials string", _mut("n_trials = 5", 'n_trials = "five"'), "n_trials"),
+    pytest.param("n_trials absurd", _mut("n_trials = 5", "n_trials = 1000000000000"), "n_trials",
+                 marks=xf(S4 + "trial counts have sane limits")),
+    pytest.param("duration absurd", _mut("duration = 1.0", "duration = 1e9"), "duration",
+                 marks=xf(S4 + "trial lengths have sane limits")),
+    ("reference kind unknown", _mut('kind = "polynomial"', 'kind = "fractal"'), "fractal"),
+    ("reference coefficients empty", _mut("coefficients = [1.0, 0.0]", "coefficients = []"), "coefficients"),
+    ("reference coefficients nan", _mut("coefficients = [1.0, 0.0]", "coefficients = [nan, 0.0]"),
+     "coefficients"),
+    ("reference coefficients strings", _mut("coefficients = [1.0, 0.0]", 'coefficients = ["a", "b"]'),
+     "coefficients"),
+    ("design kind unknown", _mut('kind = "PType"', 'kind = "Magic"'), "Magic"),
+    ("design kind missing", _mut('kind = "PType"\n', ""), "kind"),
+    ("design name missing", _mut('name = "P"\n', ""), "name"),
+    ("design p nan", _mut("p = 5.0", "p = nan"), "p"),
+    ("design p inf", _mut("p = 5.0", "p = inf"), "p"),
+    ("design p string", _mut("p = 5.0", 'p = "five"'), "p"),
+    ("design p table", _mut("p = 5.0", "p = {value = 5.0}"), "p"),
+    ("design duplicate name", _mut('[[design]]\nname = "P"\nkind = "PType"\np = 5.0\n',
+                                   '[[design]]\nname = "P"\nkind = "PType"\np = 5.0\n\n'
+                                   '[[design]]\nname = "P"\nkind = "PType"\np = 2.0\n'), "P"),
+    ("design not an array", _mut('[[design]]\nname = "P"\nkind = "PType"\np = 5.0\n',
+                                 '[design]\nname = "P"\nkind = "PType"\np = 5.0\n'), "design"),
+    ("NormOptimal R negative", _mut('kind = "PType"\np = 5.0', 'kind = "NormOptimal"\nQ = 1.0\nR = -1.0'), "R"),
+    ("NormOptimal formulation", _mut('kind = "PType"\np = 5.0', 'kind = "NormOptimal"\nformulation = "fast"'),
+     "formulation"),
+    ("KimBien time", _mut('kind = "PType"\np = 5.0', 'kind = "KimBien"\ngamma = 0.5\ntime = "never"'), "time"),
+    ("missing source", _mut('"design" = "assumed"\n', ""), "design"),
+    ("source not a string", _mut('"design" = "assumed"', '"design" = 3'), "design"),
+    ("sources not a table", GOOD.split("[sources]")[0] + "sources = 3\n", "sources"),
+    ("plant table an array", _mut("[plant]\nnum = [20.0]\nden = [1.0, 12.0, 20.0]\n",
+                                  "[[plant]]\nnum = [20.0]\nden = [1.0, 12.0, 20.0]\n"), "plant"),
+    ("plant both forms", _mut("num = [20.0]", "num = [20.0]\nA = [[0.0]]\nB = [[1.0]]\nC = [[1.0]]"), "plant"),
+    ("plant A not square", _mut("num = [20.0]\nden = [1.0, 12.0, 20.0]",
+                                "A = [[0.0, 1.0]]\nB = [[1.0]]\nC = [[1.0]]"), "A"),
+    ("plant ragged A", _mut("num = [20.0]\nden = [1.0, 12.0, 20.0]",
+                            "A = [[0.0, 1.0], [1.0]]\nB = [[1.0], [0.0]]\nC = [[1.0, 0.0]]"), "A"),
+    ("plant dt negative", _mut("den = [1.0, 12.0, 20.0]", "den = [1.0, 12.0, 20.0]\ndt = -1.0"), "dt"),
+    ("expected tol negative", GOOD + '\n[expected]\n"P.criterion" = {value = 1.0, tol = -0.1, source = "x"}\n',
+     "tol"),
+    ("expected value nan", GOOD + '\n[expected]\n"P.criterion" = {value = nan, tol = 0.1, source = "x"}\n',
+     "value"),
+    ("huge nesting", GOOD + "\n[deep]\nx = " + "[" * 200 + "]" * 200 + "\n", "deep"),
+    ("long string", _mut('title = "My plant"', 'title = "' + "x" * 100000 + '"\nbogus = 1'), "bogus"),
+    ("hostile design name", _mut('name = "P"', 'name = "../../etc/passwd"\nbogus = 1'), "bogus"),
+    ("script in title", _mut('title = "My plant"', 'title = "<script>alert(1)</script>"\nzzz = 1'), "zzz"),
+]
+
+
+def _file_param(row):
+    return row if hasattr(row, "marks") else pytest.param(*row, id=row[0])
+
+
+@pytest.mark.parametrize(("what", "text", "fragment"), [_file_param(r) for r in FILES])
+def test_problem_file_refused(tmp_path, what, text, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(X.ProblemError) as info:
+        load_problem(path)
+    message = str(info.value)
+    assert str(path) in message, f"{what}: the message does not name the file: {message}"
+    assert fragment.lower() in message.lower(), f"{what}: {message}"
+
+
+# ---------------------------------------------------------------------------- the command line
+SMALL_CLI = GOOD  # one P-type design; a run of it takes milliseconds
+P5000 = _mut("p = 5.0", "p = 5000.0")  # |1 - p CB| = 4 with CB = 1e-3: diverges
+G = "design.P.p=1,2"
+STEP = ["--input", "/nonexistent/u.csv", "--error", "/nonexistent/e.csv", "--out", "{tmp}/u1.csv"]
+EXPECT = '\n[expected]\n"P.{key}" = {{value = {value}, tol = 0.1, source = "x"}}\n'
+
+CLI = [
+    # (what, argv, the problem text behind {bad} or None, exit code, stderr fragment)
+    ("unknown command", ["frobnicate"], None, EXIT_INPUT, "invalid choice"),
+    ("check without problem", ["check"], None, EXIT_INPUT, "required"),
+    ("unknown problem name", ["check", "nope_problem"], None, EXIT_INPUT, "known problems"),
+    ("missing file", ["check", "/nonexistent/x.toml"], None, EXIT_INPUT, "no problem file"),
+    ("not TOML", ["check", "{bad}"], "[problem", EXIT_INPUT, "not valid TOML"),
+    ("unknown table", ["check", "{bad}"], GOOD + "\n[mystery]\n", EXIT_INPUT, "mystery"),
+    ("design kind unknown", ["check", "{bad}"], _mut('kind = "PType"', 'kind = "Magic"'), EXIT_INPUT, "Magic"),
+    ("zero numerator", ["check", "{bad}"], _mut("num = [20.0]", "num = [0.0]"), EXIT_INPUT,
+     "zero transfer function"),
+    ("T tiny", ["check", "{bad}"], _mut("T = 0.01", "T = 1e-300"), EXIT_INPUT, "period is too small"),
+    ("T huge", ["check", "{bad}"], _mut("T = 0.01", "T = 1e3"), EXIT_INPUT, "period is too large"),
+    ("duration shorter than T", ["check", "{bad}"], _mut("duration = 1.0", "duration = 0.001"), EXIT_INPUT,
+     "shorter than the period"),
+    ("unstable sampled plant", ["check", "{bad}"], _mut("den = [1.0, 12.0, 20.0]", "den = [1.0, -12.0, 20.0]"),
+     EXIT_INPUT, "unstable"),
+    pytest.param("huge numerator", ["check", "{bad}"], _mut("num = [20.0]", "num = [1e308]"), EXIT_INPUT, "num",
+                 marks=xf(S5 + "a numerator of 1e308 is called 'a zero transfer function' today")),
+    ("expected not met", ["check", "{bad}"], GOOD + EXPECT.format(key="criterion", value=100.0), EXIT_FAILED,
+     "expected 100"),
+    pytest.param("expected names no quantity", ["check", "{bad}"], GOOD + EXPECT.format(key="nonsense", value=1.0),
+                 EXIT_INPUT, "nonsense", marks=xf(S3 + "an [expected] key naming no quantity is bad input (2)")),
+    ("strict on a diverging design", ["check", "{bad}", "--strict", "--no-run"], P5000, EXIT_FAILED,
+     "fails (an error mode grows"),
+    ("diverging learning warns", ["run", "{bad}", "--trials", "3"], _mut("p = 5.0", "p = 1e8"), 0,
+     "learning diverged"),
+    ("run --trials 0", ["run", "{small}", "--trials", "0"], None, EXIT_INPUT, "positive integer"),
+    ("run --trials negative", ["run", "{small}", "--trials", "-1"], None, EXIT_INPUT, "positive integer"),
+    ("run --trials text", ["run", "{small}", "--trials", "x"], None, EXIT_INPUT, "invalid int"),
+    ("run --design unknown", ["run", "{small}", "--design", "nope"], None, EXIT_INPUT, "no design 'nope'"),
+    ("run --T not a period", ["run", "{small}", "--T", "0.5"], None, EXIT_INPUT, "not one of the problem's periods"),
+    ("run --T nan", ["run", "{small}", "--T", "nan"], None, EXIT_INPUT, "not one of the problem's periods"),
+    ("run --plant unknown", ["run", "{small}", "--plant", "nope"], None, EXIT_INPUT, "not a plant of the problem"),
+    ("sweep unknown metric", ["sweep", "{small}", "--grid", G, "--metric", "nope"], None, EXIT_INPUT,
+     "not a numeric column"),
+    ("sweep repeated grid", ["sweep", "{small}", "--grid", G, "--grid", "design.P.p=3"], None, EXIT_INPUT,
+     "given twice"),
+    ("sweep empty scheduler", ["sweep", "{small}", "--grid", G, "--scheduler", ""], None, EXIT_INPUT,
+     "empty address"),
+    ("sweep http scheduler", ["sweep", "{small}", "--grid", G, "--scheduler", "http://127.0.0.1:8787"], None,
+     EXIT_INPUT, "only tcp:// and tls://"),
+    ("sweep unreachable scheduler", ["sweep", "{small}", "--grid", G, "--scheduler", "tcp://127.0.0.1:9"], None,
+     EXIT_INPUT, "cannot reach the Dask scheduler"),
+    ("sweep grid nan", ["sweep", "{small}", "--grid", "design.P.p=nan"], None, EXIT_INPUT, "finite"),
+    ("sweep grid no values", ["sweep", "{small}", "--grid", "design.P.p="], None, EXIT_INPUT, "field=v1,v2"),
+    ("sweep grid no field", ["sweep", "{small}", "--grid", "nofield"], None, EXIT_INPUT, "field=v1,v2"),
+    ("sweep grid unknown design", ["sweep", "{small}", "--grid", "design.Q.p=1"], None, EXIT_INPUT,
+     "no design named 'Q'"),
+    ("sweep grid bad period", ["sweep", "{small}", "--grid", "sampling.T=-1,-2"], None, EXIT_INPUT,
+     "[sampling] T"),
+    ("sweep workers zero", ["sweep", "{small}", "--grid", G, "--workers", "0"], None, EXIT_INPUT,
+     "workers must be >= 1"),
+    ("sweep trials zero", ["sweep", "{small}", "--grid", G, "--trials", "0"], None, EXIT_INPUT, "positive integer"),
+    ("step missing input file", ["step", "{small}", "--design", "P", *STEP], None, EXIT_INPUT, "no such file"),
+    ("step unknown design", ["step", "{small}", "--design", "nope", *STEP], None, EXIT_INPUT, "no design 'nope'"),
+    ("report unknown", ["report", "nonexistent_report"], None, EXIT_INPUT, "unknown report"),
+]
+
+
+def _cli_param(row):
+    return row if hasattr(row, "marks") else pytest.param(*row, id=row[0])
+
+
+@pytest.mark.parametrize(("what", "argv", "text", "code", "fragment"), [_cli_param(r) for r in CLI])
+def test_cli_refuses(tmp_path, capsys, what, argv, text, code, fragment):
+    (tmp_path / "small.toml").write_text(SMALL_CLI)
+    if text is not None:
+        (tmp_path / "bad.toml").write_text(text)
+    argv = [a.replace("{small}", str(tmp_path / "small.toml")).replace("{bad}", str(tmp_path / "bad.toml"))
+            .replace("{tmp}", str(tmp_path)) for a in argv]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wb.WorkbenchWarning)  # the CLI prints them; the row checks stderr
+        try:
+            rc = main(argv)
+        except SystemExit as exc:  # argparse
+            rc = exc.code
+    out = capsys.readouterr()
+    err = out.err if code != EXIT_FAILED else out.out + out.err  # a verdict's reason is in the table (stdout)
+    assert rc == code, f"{what}: exit {rc}, wanted {code}; stderr: {out.err}"
+    assert fragment.lower() in err.lower(), f"{what}: {err}"
+    assert "Traceback" not in err
