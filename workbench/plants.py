@@ -39,12 +39,15 @@ from .verdict import MARGIN
 
 #: ``discretize`` refuses a period with ``max |s| T`` below this (every pole maps to 1 within rounding).
 PERIOD_SMALL = 1e-10
-#: ``discretize`` refuses a period with ``max Re(s) T`` above this (the hold overflows).
-PERIOD_OVERFLOW = 700.0
+#: The largest magnitude of a plant's coefficient: beyond it squares (norms, Gramians, the lifted G^T G) overflow.
+COEFFICIENT_LIMIT = 1e150
+#: ``discretize`` refuses a period with ``max Re(s) T`` above this: ``exp`` of it is :data:`COEFFICIENT_LIMIT`.
+PERIOD_OVERFLOW = float(np.log(COEFFICIENT_LIMIT))
 #: The rule, as the messages state it.
 PERIOD_RULE = (
     "rule: a period is refused when max |s| T < 1e-10 (every pole maps to 1 within rounding), when"
-    " max Re(s) T < ln(eps) = -36.04 (every pole maps to 0 within rounding) or when max Re(s) T > 700 (overflow)"
+    " max Re(s) T < ln(eps) = -36.04 (every pole maps to 0 within rounding) or when max Re(s) T > ln(1e150) = 345.4"
+    " (the sampled model's entries beyond 1e150, whose squares overflow)"
 )
 
 __all__ = [
@@ -145,6 +148,13 @@ class Plant:
             )
         dt = None if self.dt is None else positive_float(owner, "dt", self.dt)
         for key, value in (("A", A), ("B", B), ("C", C), ("D", D)):
+            if value.size and float(np.max(np.abs(value))) > COEFFICIENT_LIMIT:
+                raise OutOfRangeError(
+                    f"{owner}: {key} has an entry of magnitude {float(np.max(np.abs(value))):.3g}, beyond"
+                    f" {COEFFICIENT_LIMIT:g}: its square overflows in norms, Gramians and the lifted G^T G; rescale"
+                    " the units of the inputs, states or outputs"
+                )
+        for key, value in (("A", A), ("B", B), ("C", C), ("D", D)):
             value = np.array(value, dtype=float)
             value.setflags(write=False)
             object.__setattr__(self, key, value)
@@ -196,6 +206,14 @@ class Plant:
         # controllable canonical form of the common denominator
         b = np.array(rows) / den_a[0]
         a = den_a / den_a[0]
+        for what, coef in (("num", b), ("den", a)):
+            big = float(np.max(np.abs(coef)))
+            if not np.isfinite(big) or big > COEFFICIENT_LIMIT:
+                raise OutOfRangeError(
+                    f"{owner}: {what} divided by the leading coefficient of den has a coefficient of magnitude"
+                    f" {big:.3g}, beyond {COEFFICIENT_LIMIT:g} (its square overflows in norms and the lifted"
+                    " G^T G); rescale the units of the input or the output"
+                )
         n = a.size - 1
         D = b[:, :1]
         C = b[:, 1:] - D * a[1:]

@@ -174,3 +174,14 @@ def test_sampling_period_too_large():
 def test_sampling_period_rule_also_for_tustin():
     with pytest.raises(SamplingPeriodError, match="too small"):
         Plant.from_tf([1.0], [1.0, 1.0]).discretize(1e-300, method="tustin")
+
+
+def test_coefficients_whose_squares_overflow_are_refused():
+    with pytest.raises(OutOfRangeError, match=r"num divided by the leading coefficient of den has a coefficient of"
+                       r" magnitude 1e\+308, beyond 1e\+150"):
+        Plant.from_tf([1e308], [1.0, 12.0, 20.0])
+    with pytest.raises(OutOfRangeError, match=r"Plant: A has an entry of magnitude 1e\+200, beyond 1e\+150"):
+        Plant.from_ss([[1e200]], [[1.0]], [[1.0]], dt=DT)
+    # an unstable pole sampled just inside the bound: exp(300) ~ 1.9e130 is a valid (if extreme) model
+    np.testing.assert_allclose(Plant.from_tf([1.0], [1.0, -1.0]).discretize(300.0).poles(), [math.exp(300.0)],
+                               rtol=1e-10)
