@@ -295,6 +295,10 @@ def _read_signal(path: str, what: str, N: int, width: int, t_grid: np.ndarray, T
             with np.load(p, allow_pickle=False) as data:
                 if key not in data.files:
                     raise ArgumentError(f"--{what} {path}: no array {key!r} (arrays: {', '.join(data.files) or 'none'})")
+                for name in (key, _TIME_COLUMN):  # real numbers only: a complex array would lose its imaginary part
+                    if name in data.files and data[name].dtype.kind not in "biuf":
+                        raise ArgumentError(f"--{what} {path}: array {name!r} must hold real numbers; got dtype"
+                                            f" {data[name].dtype}")
                 arr = np.array(data[key], dtype=float)
                 if _TIME_COLUMN in data.files:
                     t = np.array(data[_TIME_COLUMN], dtype=float).reshape(-1)

@@ -231,6 +231,11 @@ def test_unreadable_step_files_are_2(capsys, small, recorded, tmp_path):
         rc, _, err = step(capsys, small, path, e, tmp_path / "next.csv")
         assert rc == EXIT_INPUT and f"--input {path}: {words}" in err, err
     assert not (tmp_path / "next.csv").exists()
+    for bad, dtype in ((np.zeros(N, dtype=complex), "complex128"), (np.array(["0"] * N), "<U1")):
+        arr = tmp_path / f"{dtype[-3:]}.npz"
+        np.savez(arr, u=bad)
+        rc, _, err = step(capsys, small, arr, e, tmp_path / "next.csv")
+        assert rc == EXIT_INPUT and f"--input {arr}: array 'u' must hold real numbers; got dtype {dtype}" in err, err
 
 
 def test_bad_out_paths_are_2(capsys, small, recorded, tmp_path):
