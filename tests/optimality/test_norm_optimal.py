@@ -524,3 +524,16 @@ def test_infeasible_bounds_are_still_certified():
     with pytest.raises(InfeasibleError, match="input bounds and output bounds cannot be met"):
         op.update(np.zeros((N, 1)), ref)
     assert op._solver.feasible_point(np.zeros(N), np.ones(N)) is None
+
+
+def test_a_claimed_infeasibility_that_a_point_disproves_is_a_solver_failure():
+    # the guard behind every InfeasibleError: on a feasible programme (|u| <= 3 holds at u_k = 0) a status of
+    # "infeasible" is refused as a numerical failure naming the point that disproves it
+    u, op = _noilc_du()
+    solver = op._solver
+    zero = np.zeros(N_SCALE)
+    with pytest.raises(SolverFailure, match=r"reported infeasible .* but the previous input meets every constraint"):
+        solver._checked_infeasibility("infeasible", zero, E_SCALE[:, 0])
+    # from u_k = 5 (outside the bounds) the previous input fails, u = 0 meets them
+    assert solver.feasible_point(np.full(N_SCALE, 5.0), E_SCALE[:, 0]) == "u = 0"
+    assert not isinstance(SolverFailure("x"), InfeasibleError)
