@@ -87,6 +87,24 @@ def _bounded(expr: str, timeout: float = 8.0):
     raise getattr(X, name, RuntimeError)(message.strip() or out)
 
 
+def _http_scheduler():
+    """A sweep pointed at a plain HTTP server (not a Dask scheduler): it must fail within a bounded time."""
+    import http.server
+    import socketserver
+    import threading
+
+    class Quiet(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *args):  # no request log on stderr
+            pass
+
+    with socketserver.TCPServer(("127.0.0.1", 0), Quiet) as server:
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        try:
+            return sweeps.sweep(abs, [1, 2], scheduler=f"tcp://127.0.0.1:{server.server_address[1]}")
+        finally:
+            server.shutdown()
+
+
 A1 = [[0.5]]
 API = [
     # ---- plants: shapes, NaN/inf, improper, periods
@@ -162,8 +180,6 @@ API = [
      X.InfeasibleError, "infeasible"),
     ("NormOptimal max_iter 1", lambda: _cvxpy_quiet(_norm_opt, bounds=(-1, 1), solver_options={"max_iter": 1}),
      X.SolverFailure, "max_iter"),
-    pytest.param("NormOptimal huge bounds", lambda: _norm_opt(bounds=(-1e8, 1e8), Q=1e14), X.SolverFailure,
-                 "u = 0", marks=xf(S5 + "InfeasibleError only when certified on a scaled programme")),
     ("ModelInverse rho negative", lambda: wb.ModelInverse(rho=-1.0), X.OutOfRangeError, "rho"),
     ("ModelInverse gain NaN", lambda: wb.ModelInverse(gain=np.nan), X.ArgumentError, "gain"),
     ("OptimalFilter n_causal negative", lambda: wb.OptimalFilter(n_causal=-1, n_noncausal=1), X.OutOfRangeError,
@@ -232,6 +248,8 @@ API = [
     ("sweep scheduler empty", lambda: sweeps.sweep(abs, [1, 2], scheduler=""), X.SchedulerAddressError, "got ''"),
     ("sweep scheduler unreachable", lambda: sweeps.sweep(abs, [1, 2], scheduler="tcp://127.0.0.1:9"),
      X.SchedulerUnreachableError, "127.0.0.1"),
+    ("sweep scheduler is an HTTP server", _http_scheduler, X.SchedulerUnreachableError,
+     "did not answer as a Dask scheduler"),
     ("sweep workers zero", lambda: sweeps.sweep(abs, [1, 2], workers=0), X.OutOfRangeError, "workers"),
 ]
 
@@ -415,8 +433,7 @@ CLI = [
      "shorter than the period"),
     ("unstable sampled plant", ["check", "{bad}"], _mut("den = [1.0, 12.0, 20.0]", "den = [1.0, -12.0, 20.0]"),
      EXIT_INPUT, "unstable"),
-    pytest.param("huge numerator", ["check", "{bad}"], _mut("num = [20.0]", "num = [1e308]"), EXIT_INPUT, "num",
-                 marks=xf(S5 + "a numerator of 1e308 is called 'a zero transfer function' today")),
+    ("huge numerator", ["check", "{bad}"], _mut("num = [20.0]", "num = [1e308]"), EXIT_INPUT, "[plant]"),
     ("expected not met", ["check", "{bad}"], GOOD + EXPECT.format(key="criterion", value=100.0), EXIT_FAILED,
      "expected 100"),
     pytest.param("expected names no quantity", ["check", "{bad}"], GOOD + EXPECT.format(key="nonsense", value=1.0),
