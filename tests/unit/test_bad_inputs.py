@@ -119,7 +119,8 @@ API = [
     ("from_ss dt negative", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=-1.0), X.OutOfRangeError, "dt"),
     ("from_ss dt NaN", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=np.nan), X.ArgumentError, "dt"),
     ("from_ss dt inf", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=np.inf), X.ArgumentError, "dt"),
-    ("from_ss dt=True", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=True), X.ArgumentTypeError, "dt=True"),
+    ("from_ss dt=True", lambda: wb.Plant.from_ss(A1, [[1]], [[1]], dt=True), (X.ArgumentTypeError, X.ArgumentError),
+     "True"),  # a type error today; NUMBERS (section 5) may give it its own argument error
     ("from_ss A string", lambda: wb.Plant.from_ss("abc", [[1]], [[1]]), X.ArgumentError, "A"),
     ("from_tf improper", lambda: wb.Plant.from_tf([1, 0, 0], [1, 1]), X.ImproperError, "proper"),
     ("from_tf zero den", lambda: wb.Plant.from_tf([1], [0.0]), X.ArgumentError, "den"),
@@ -260,7 +261,7 @@ def _api_param(row):
 
 @pytest.mark.parametrize(("what", "call", "error", "fragment"), [_api_param(r) for r in API])
 def test_api_refuses(what, call, error, fragment):
-    if issubclass(error, Warning):
+    if isinstance(error, type) and issubclass(error, Warning):
         with pytest.raises(error, match=re.escape(fragment)):
             call()
         return
