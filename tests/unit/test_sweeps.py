@@ -230,7 +230,7 @@ def test_scheduler_without_workers_fails_after_the_worker_timeout():
     import distributed
 
     with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None, worker_dashboard_address=None) as empty:
+                                  dashboard_address=":0", worker_dashboard_address=None) as empty:
         t0 = time.perf_counter()
         with pytest.raises(NoWorkersError, match="has no workers and none joined within 0.5 s") as info:
             sweep(abs, [1, 2], scheduler=empty.scheduler_address, worker_timeout=0.5)
@@ -273,7 +273,7 @@ def test_tls_scheduler_with_security_passed_through(tmp_path):
            for what, path in (("cert", cert), ("key", key))}
     security = Security(tls_ca_file=str(cert), require_encryption=True, **pem)
     with distributed.LocalCluster(n_workers=1, processes=False, protocol="tls", host="127.0.0.1", security=security,
-                                  dashboard_address=None, worker_dashboard_address=None) as tls_cluster:
+                                  dashboard_address=":0", worker_dashboard_address=None) as tls_cluster:
         address = tls_cluster.scheduler_address
         assert address.startswith("tls://")
         assert sweep(abs, [-4, 2, -1], scheduler=address, security=security) == [4, 2, 1]
