@@ -124,9 +124,10 @@ def _expected_failures(problem: Problem, rows: list[dict]) -> list[str]:
         design, _, field = key.rpartition(".")
         hits = [r for r in rows if r.get("design") == design and field in r] if design else \
             [r for r in rows if field in r][:1]
-        if not hits:
-            bad.append(f"{key}: no such design/field in the check")
-            continue
+        if not hits:  # a typo in the file, not a value missed: bad input (2), never "not met" (1)
+            fields = sorted({k for r in rows for k in r if k != "design"})
+            raise ProblemError(f"{problem.path}: [expected] {key!r}: no such design/field in the check (designs:"
+                               f" {', '.join(sorted({str(r.get('design')) for r in rows}))}; fields: {', '.join(fields)})")
         for r in hits:
             got = r[field]
             got = float(got) if got is not None else float("nan")

@@ -92,6 +92,12 @@ def test_strict_fails_with_1_when_a_design_diverges(capsys, tmp_path):
     assert run(capsys, "check", ok, "--no-run", "--strict")[0] == EXIT_OK
 
 
+def test_an_expected_key_naming_no_quantity_is_2(capsys, tmp_path):
+    text = SMALL.replace("[sources]", '[expected]\n"P.nonsense" = { value = 1.0, tol = 0.1, source = "x" }\n\n[sources]')
+    rc, _, err = run(capsys, "check", write(tmp_path, text), "--no-run")
+    assert rc == EXIT_INPUT and "[expected] 'P.nonsense': no such design/field" in err and "induced_norm" in err, err
+
+
 # ---------------------------------------------------------------------------- 3
 def test_a_numerically_singular_inverse_is_3(capsys, tmp_path):
     """The exact inverse of a lifted model with a zero far outside the unit circle: SolverFailure -> 3. The
