@@ -38,12 +38,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._limits import check_dense, dense_bytes
-from ._validation import as_trial_signal, positive_int, real_gain
+from ._validation import as_trial_signal, positive_float, positive_int, real_gain
 from .exceptions import (
     ArgumentTypeError,
     CapabilityError,
     ChoiceError,
     DimensionError,
+    NonFiniteError,
     TimeDomainError,
     UnstableSystemError,
 )
@@ -418,7 +419,13 @@ def _matrix(owner: str, name: str, M, shape: tuple[int, int]) -> np.ndarray:
     M = np.asarray(M, dtype=float)
     if M.shape != shape:
         raise DimensionError(f"{owner}: {name} must have shape {shape}; got {M.shape}")
+    _finite(owner, name, M)
     return M
+
+
+def _finite(owner: str, name: str, M: np.ndarray) -> None:
+    if not np.all(np.isfinite(M)):
+        raise NonFiniteError(f"{owner}: {name} holds NaN or inf; a spectral radius needs finite entries")
 
 
 def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
@@ -440,6 +447,7 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     G = np.asarray(G, dtype=float)
     if G.ndim != 2:
         raise DimensionError(f"{owner}: G must be a matrix; got shape {G.shape}")
+    _finite(owner, "G", G)
     L0 = _matrix(owner, "L0", L0, G.shape[::-1])
     L1m = None if L1 is None else _matrix(owner, "L1", L1, G.shape[::-1])
     # dense work before allocating: M0, M1 and their products; a two-trial law's (2n, 2n) companion
@@ -646,6 +654,8 @@ def kim_bien_conditions(
     time = "discrete" if plant.is_discrete else "continuous"
     if time == "discrete":
         horizon = positive_int("kim_bien_conditions", "horizon (N)", horizon)
+    else:
+        horizon = positive_float("kim_bien_conditions", "horizon (T, s)", horizon)
     cond = KimBienConditions(rho, h0, h1, a, time, float(horizon), np.nan, "none", np.nan, _below(rho))
     if not cond.satisfied:  # rho >= 1 - MARGIN: no weight is certain to contract
         return cond

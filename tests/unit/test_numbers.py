@@ -185,3 +185,13 @@ def test_coefficients_whose_squares_overflow_are_refused():
     # an unstable pole sampled just inside the bound: exp(300) ~ 1.9e130 is a valid (if extreme) model
     np.testing.assert_allclose(Plant.from_tf([1.0], [1.0, -1.0]).discretize(300.0).poles(), [math.exp(300.0)],
                                rtol=1e-10)
+
+
+def test_lifted_criteria_and_kim_bien_refuse_what_would_hang_or_reach_lapack():
+    with pytest.raises(NonFiniteError, match=r"lifted_criteria: G holds NaN or inf"):
+        lifted_criteria(np.array([[np.nan]]), np.eye(1))
+    with pytest.raises(NonFiniteError, match=r"lifted_criteria: L0 holds NaN or inf"):
+        lifted_criteria(np.eye(2), np.full((2, 2), np.inf))
+    cont = Plant.from_tf([1.0], [1.0, 1.0])
+    with pytest.raises(OutOfRangeError, match=r"kim_bien_conditions: horizon \(T, s\) must be > 0; got -1"):
+        kim_bien_conditions(cont, 0.5, 1.0, 0.0, 0.0, -1.0)
