@@ -47,7 +47,7 @@ from .exceptions import (
 from .plants import Plant
 
 __all__ = [
-    "LearningFilter", "QFilterSpec", "apply_q", "check_q_filter", "is_control_lti", "lifted_q", "q_filter",
+    "LearningFilter", "QFilterSpec", "Q_ORDER_MAX", "apply_q", "check_q_filter", "is_control_lti", "lifted_q", "q_filter",
     "q_filter_is_causal",
 ]
 
@@ -364,6 +364,10 @@ class QFilterSpec(TypedDict):
     zero_phase: NotRequired[bool]
 
 
+#: The highest Q-filter order accepted: a Butterworth filter beyond it is numerically meaningless as a transfer
+#: function (its coefficients lose their digits), and an absurd order makes scipy allocate arrays of that size.
+Q_ORDER_MAX = 20
+
 _SPEC_KEYS = ("cutoff", "order", "zero_phase")
 
 
@@ -390,6 +394,9 @@ def _spec_values(owner: str, spec: Mapping[str, Any]) -> tuple[float, int, bool]
         raise ArgumentTypeError(f"{owner}: q_filter cutoff must be a frequency in Hz (a number); got {cutoff!r}")
     positive_float(owner, "q_filter cutoff (Hz)", cutoff)
     positive_int(owner, "q_filter order", order)
+    if order > Q_ORDER_MAX:
+        raise OutOfRangeError(f"{owner}: q_filter order must be at most {Q_ORDER_MAX} (a Butterworth filter of higher"
+                              f" order is numerically meaningless in transfer-function form); got {order}")
     if not isinstance(zero_phase, bool | np.bool_):
         raise ArgumentTypeError(f"{owner}: q_filter zero_phase must be True or False; got {zero_phase!r}")
     return float(cutoff), int(order), bool(zero_phase)

@@ -1265,6 +1265,7 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
             faults.append(f"{path}: [trial]: a problem with [[design]] entries needs duration (s) or N (samples)")
         if spec.plant is not None and spec.plant.dt is None and spec.sampling.T is None:
             faults.append(f"{path}: [sampling] T: a continuous [plant] needs a sampling period (or give [plant] dt)")
+    faults += _limit_faults(path, spec)
     for table in ("true_plant", "plant_set", "controller"):
         if getattr(spec, table) and spec.plant is None:
             faults.append(f"{path}: [{table}]: needs the model, a [plant] table")
@@ -1290,6 +1291,31 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
     for d in spec.design:  # the laws' own checks of their values (NormOptimal(R=-1) ...), at load time
         build_design(d, T, where=str(path))
     return spec
+
+
+def _limit_faults(path: Path, spec: ProblemSpec) -> list[str]:
+    """The trial count and every period's trial length against :mod:`workbench._limits` (the same limits as
+    ``run_trials`` and ``lift``, ``WORKBENCH_LIMITS`` to raise them), at load time: an absurd file is refused
+    before anything is built."""
+    from ._limits import limit
+
+    faults = []
+    n_max, N_max = limit("n_trials"), limit("N")
+    if spec.trial.n_trials is not None and spec.trial.n_trials > n_max:
+        faults.append(f"{path}: [trial] n_trials: {spec.trial.n_trials} trials is above the limit {n_max}"
+                      " (WORKBENCH_LIMITS=\"n_trials=...\" raises it)")
+    periods = list(spec.sampling.periods) or ([spec.plant.dt] if spec.plant is not None and spec.plant.dt else [])
+    if spec.trial.N is not None and spec.trial.N > N_max:
+        faults.append(f"{path}: [trial] N: {spec.trial.N} samples is above the limit {N_max}"
+                      " (WORKBENCH_LIMITS=\"N=...\" raises it)")
+    elif spec.trial.N is None and spec.trial.duration is not None:
+        for T in periods:
+            if spec.trial.duration / T > N_max:
+                faults.append(f"{path}: [trial] duration: {spec.trial.duration:g} s at T = {T:g} s is"
+                              f" {spec.trial.duration / T:.3g} samples, above the limit {N_max}"
+                              " (WORKBENCH_LIMITS=\"N=...\" raises it)")
+                break
+    return faults
 
 
 def parse_problem(path: str | Path, data: Mapping[str, Any]) -> Problem:
