@@ -496,3 +496,14 @@ def test_gauss_newton_learns_the_nonlinear_trial():
         errs.append(np.max(np.abs(e)))
         u = op.update(u, e)
     assert errs[-1] < 1e-6 * errs[0]
+
+
+def test_norm_optimal_refuses_an_unknown_solver_even_without_constraints():
+    """An unknown solver name is never ignored, even where no solver is called (the banded path)."""
+    import workbench as wb
+    from workbench.exceptions import ChoiceError
+
+    trial = wb.lift(wb.Plant.from_ss([[0.5]], [[1.0]], [[1.0]], dt=0.1), 10)
+    with pytest.raises(ChoiceError, match="NOPE"):
+        wb.NormOptimal(solver="NOPE").design(trial)
+    assert wb.NormOptimal(solver="OSQP").design(trial).method_ == "banded"  # installed: accepted, unused

@@ -229,6 +229,12 @@ class NormOptimal(LearningOperator):
         self._solver: ConvexProgramme | BandedKKT | None = None
         self._cho = None
         self._L0: np.ndarray | None = None
+        if not self.constrained and self.solver != "CLARABEL":  # unused without constraints, but never ignored
+            import cvxpy as cp
+
+            if self.solver.upper() not in cp.installed_solvers():
+                raise ChoiceError(f"{owner}: solver {self.solver!r} is not an installed cvxpy solver; installed:"
+                                  f" {', '.join(cp.installed_solvers())}")
         if self.constrained:
             self.method_ = "cvxpy"
             self._solver = ConvexProgramme(qp, self.solver, dict(self.solver_options or {}))
