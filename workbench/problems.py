@@ -171,32 +171,42 @@ class ProblemMeta(_Table):
     extensions: tuple[Name, ...] = Field((), description="the study-specific tables this file adds")
 
 
-class StateSpacePlant(_Table):
-    r"""``[plant]`` in state space: :math:`\dot x = A x + B u`, :math:`y = C x + D u` (or the sampled
-    :math:`x_{i+1} = A x_i + B u_i` when ``dt`` is given)."""
+class _StateSpaceForm(_Table):
+    """The state-space fields of a plant or a controller table (``A, B, C[, D][, dt]``)."""
 
     A: Matrix
     B: Matrix
     C: Matrix
     D: Matrix | None = None
-    dt: PosFloat | None = Field(None, description="s; the plant is continuous without it")
+    dt: PosFloat | None = Field(None, description="s; continuous without it")
 
     def build(self, name: str = "") -> Plant:
         """The :class:`~workbench.plants.Plant`."""
         return Plant.from_ss(self.A, self.B, self.C, self.D, dt=self.dt, name=name)
 
 
-class TransferFunctionPlant(_Table):
-    r"""``[plant]`` as a transfer function :math:`\mathrm{num}(s)/\mathrm{den}(s)` (coefficients highest
-    power first; ``num`` may be a list of numerators over ``den``, one per output)."""
+class _TransferFunctionForm(_Table):
+    """The transfer-function fields of a plant or a controller table (``num, den[, dt]``)."""
 
-    num: Vector | tuple[Vector, ...]
+    num: Vector
     den: Vector
-    dt: PosFloat | None = Field(None, description="s; the plant is continuous without it")
+    dt: PosFloat | None = Field(None, description="s; continuous without it")
 
     def build(self, name: str = "") -> Plant:
         """The :class:`~workbench.plants.Plant`."""
         return Plant.from_tf(self.num, self.den, dt=self.dt, name=name)
+
+
+class StateSpacePlant(_StateSpaceForm):
+    r"""``[plant]`` in state space: :math:`\dot x = A x + B u`, :math:`y = C x + D u` (or the sampled
+    :math:`x_{i+1} = A x_i + B u_i` when ``dt`` is given)."""
+
+
+class TransferFunctionPlant(_TransferFunctionForm):
+    r"""``[plant]`` as a transfer function :math:`\mathrm{num}(s)/\mathrm{den}(s)` (coefficients highest
+    power first; ``num`` may be a list of numerators over ``den``, one per output)."""
+
+    num: Vector | tuple[Vector, ...]
 
 
 def _plant_form(v: Any) -> str | None:
@@ -240,30 +250,20 @@ class _ControllerTable(_Table):
         "zoh", description="a continuous loop sampled as a whole with a zero-order hold, or the controller by Tustin")
 
 
-class StateSpaceController(_ControllerTable):
+class StateSpaceController(_StateSpaceForm, _ControllerTable):
     r"""``[controller]`` in state space, from the errors :math:`r - y` to the plant's inputs."""
 
-    A: Matrix
-    B: Matrix
-    C: Matrix
-    D: Matrix | None = None
-    dt: PosFloat | None = Field(None, description="s; continuous without it")
-
     def build(self, name: str = "controller") -> Plant:
         """The controller :class:`~workbench.plants.Plant`."""
-        return Plant.from_ss(self.A, self.B, self.C, self.D, dt=self.dt, name=name)
+        return super().build(name)
 
 
-class TransferFunctionController(_ControllerTable):
+class TransferFunctionController(_TransferFunctionForm, _ControllerTable):
     r"""``[controller]`` as a transfer function :math:`\mathrm{num}/\mathrm{den}` (highest power first)."""
 
-    num: Vector
-    den: Vector
-    dt: PosFloat | None = Field(None, description="s; continuous without it")
-
     def build(self, name: str = "controller") -> Plant:
         """The controller :class:`~workbench.plants.Plant`."""
-        return Plant.from_tf(self.num, self.den, dt=self.dt, name=name)
+        return super().build(name)
 
 
 class PIDController(_ControllerTable):

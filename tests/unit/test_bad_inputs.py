@@ -4,8 +4,8 @@ Each row is ``(what, input, expected error class, message fragment, exit code)``
 callable that must raise the class with the fragment in its message; a CLI row is an argv for
 ``workbench.cli.main`` (``{small}`` is a valid small problem file, ``{bad}`` the row's problem text)
 that must exit with the code and print the fragment on stderr; a problem-file row is TOML text that
-``load_problem`` must refuse with ``ProblemError`` naming the table and field. Rows whose right
-behaviour another engineer of issue 13 is building are marked ``xfail(strict=False)`` with the section.
+``load_problem`` must refuse with ``ProblemError`` naming the table and field. No row is expected to
+fail: each one is the behaviour the workbench has.
 """
 
 from __future__ import annotations
@@ -24,15 +24,6 @@ from workbench import exceptions as X
 from workbench import polynomials, sweeps
 from workbench.cli import EXIT_FAILED, EXIT_INPUT, main
 from workbench.problems import load_problem
-
-S3 = "issue 13 section 3 (EXITCODES): "
-S4 = "issue 13 section 4 (LIMITS): "
-S5 = "issue 13 section 5 (NUMBERS): "
-
-
-def xf(reason: str):
-    """The mark of a row whose right behaviour another engineer is building."""
-    return pytest.mark.xfail(strict=False, reason=reason)
 
 
 # ---------------------------------------------------------------------------- API fixtures (small, cheap)

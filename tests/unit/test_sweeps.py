@@ -215,8 +215,6 @@ def test_not_a_scheduler_exits_2_from_the_cli(silent_port, tmp_path, capsys):
     from workbench.cli import main
 
     problem = os.path.join(os.path.dirname(__file__), "..", "..", "problems", "example_servo.toml")
-    if not os.path.exists(problem):
-        pytest.skip("problems/example_servo.toml is not in the checkout")
     t0 = time.perf_counter()
     code = main(["sweep", problem, "--grid", "design.NOILC.R=1e-6,1e-4", "--scheduler", f"tcp://127.0.0.1:{silent_port}",
                  "--out", str(tmp_path)])
