@@ -18,7 +18,7 @@ import pytest
 
 import workbench
 
-HEAVY = ("casadi", "cvxpy", "matplotlib", "scipy.signal", "control")
+HEAVY = ("casadi", "cvxpy", "matplotlib", "scipy.signal", "control", "numba", "piqp")
 
 def loaded_after(statement: str) -> list[str]:
     """The heavy libraries in ``sys.modules`` of a fresh interpreter after ``statement``."""
