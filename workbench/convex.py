@@ -215,6 +215,8 @@ class QuadraticProgramme:
     #: time index of every decision variable and equality row, for the banded ordering
     z_time: np.ndarray = field(repr=False)
     eq_time: np.ndarray | None = field(default=None, repr=False)
+    #: rows of ``M`` where the target ``m`` can be nonzero (None: all); the others have ``m = 0`` for every trial
+    target_rows: np.ndarray | None = field(default=None, repr=False)
     _cache: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -355,6 +357,7 @@ def lifted_programme(
     return QuadraticProgramme(
         formulation=formulation, M=M, target=target, n_input=N * nu, output_map=Y, A_eq=A_eq,
         families=tuple(families(Y, Eu)), z_time=z_time, eq_time=eq_time,
+        target_rows=np.concatenate([np.arange(N * ny)] + ([] if Sh is None else [N * ny + N * nu + np.arange(N * nu)])),
     )
 
 
@@ -643,12 +646,21 @@ class ConvexProgramme:
         # the solver's variable is z / sigma, sigma the scale of each solve's data (see solve); clarabel
         # equilibrates the rows and columns of the matrices itself
         z = cp.Variable(qp.n, name="z")
-        # ||M z - m||^2 with the residual as a variable: a parameter inside the quadratic objective
-        # makes cvxpy's coefficient extractor form a dense (n x n_params) matrix
-        w = cp.Variable(qp.M.shape[0], name="residual")
-        self._m = cp.Parameter(qp.M.shape[0], name="m")
+        # ||M z - m||^2 with a residual variable only where the target m can be nonzero (the Q and S rows;
+        # the R rows have m = 0 and enter as the fixed quadratic z' M_R^T M_R z). A parameter in the
+        # objective instead (q'z, or inside the square) makes cvxpy 1.9's coefficient extractor form a
+        # dense (n x n_params) matrix: 24 GB at N = 1e4. Here the parameter stays in an equality.
+        rows = np.arange(qp.M.shape[0]) if qp.target_rows is None else np.asarray(qp.target_rows)
+        rest = np.setdiff1d(np.arange(qp.M.shape[0]), rows)
+        self._target_rows = rows
+        w = cp.Variable(rows.size, name="residual")
+        self._m = cp.Parameter(rows.size, name="m")
         objective = cp.sum_squares(w)
-        cons = [qp.M @ z - w == self._m]
+        if rest.size:
+            M_rest = qp.M[rest]
+            P_rest = sp.csc_matrix(M_rest.T @ M_rest) if sp.issparse(M_rest) else M_rest.T @ M_rest
+            objective = objective + cp.quad_form(z, cp.psd_wrap(P_rest))
+        cons = [qp.M[rows] @ z - w == self._m]
         self._eq = None
         if qp.A_eq is not None and qp.A_eq.shape[0]:
             self._eq = qp.A_eq @ z == 0
@@ -701,7 +713,7 @@ class ConvexProgramme:
                           hi_p, None if hi_p is None else fam.upper[hi_rows] - o[hi_rows]))
         sigma = self.scale_of(m, sides)
         self.scale_ = sigma
-        self._m.value = m / sigma
+        self._m.value = m[self._target_rows] / sigma
         for lo_p, lo_v, hi_p, hi_v in sides:
             if lo_p is not None:
                 lo_p.value = lo_v / sigma
