@@ -341,7 +341,9 @@ class RiccatiSweep:
         self.compiled = compiled()
         if not self.compiled:
             _jit.notice("the Riccati sweep", "its Python loops (slow; the banded LAPACK solve is faster)")
-        bad = _factor(self.A, self.B, Qxx, Nxv, np.ascontiguousarray(Rvv), N, self.P, self.K, self.L)
+        factor = _factor if self.compiled else _factor.py_func
+        self._sweep = _sweep if self.compiled else _sweep.py_func
+        bad = factor(self.A, self.B, Qxx, Nxv, np.ascontiguousarray(Rvv), N, self.P, self.K, self.L)
         if bad >= 0:
             raise SolverFailure(f"{owner}: the Riccati recursion lost definiteness at time {bad} (H_vv = D^T Q D + R + S"
                                 " + B^T P B not positive definite to round-off); are the weights badly scaled?")
@@ -373,7 +375,7 @@ class RiccatiSweep:
                                  f" got {u.shape} and {e.shape}")
         z = np.empty(N * nu + T * nx)
         nu_eq = np.empty(T * nx)
-        _sweep(self.A, self.B, self._WC, self._WD, self._S, self.P, self.K, self.L,
+        self._sweep(self.A, self.B, self._WC, self._WD, self._S, self.P, self.K, self.L,
                np.ascontiguousarray(e).reshape(N, ny), np.ascontiguousarray(u).reshape(N, nu), self.r, self._p,
                z[: N * nu].reshape(N, nu), z[N * nu:].reshape(T, nx), nu_eq.reshape(T, nx))
         wall = time.perf_counter() - t0
