@@ -29,17 +29,28 @@ The two-link arm (:class:`~workbench.simulation.arm.TwoLinkArm`) is one instance
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_float, positive_int
-from .exceptions import ArgumentTypeError, ChoiceError, DimensionError, OutOfRangeError, TimeDomainError
+from .exceptions import (
+    ArgumentTypeError,
+    ChoiceError,
+    DimensionError,
+    OutOfRangeError,
+    SolverFailure,
+    TimeDomainError,
+)
 
-__all__ = ["RK4_STEP", "NonlinearPlant", "NonlinearTrial"]
+__all__ = ["COMPILE_FLAGS", "RK4_STEP", "CompiledRK4Trial", "NonlinearPlant", "NonlinearTrial", "c_compiler"]
 
 #: Default RK4 sub-step: ``h rho <= RK4_STEP``, with ``rho`` the spectral radius of :math:`\partial f/\partial x`
 #: at the plant's ``x0`` and zero input. RK4's local error is about :math:`(h\lambda)^5 / 120` of the state on the
@@ -119,6 +130,16 @@ def _output_matrix(h: ca.Function, nx: int) -> np.ndarray | None:
     if np.any(np.asarray(h(np.zeros(nx))) != 0.0):
         return None
     return C
+
+
+def _rk4_substep(f: ca.Function, x: Any, u: Any, h: Any) -> Any:
+    r"""One classical RK4 step of :math:`\dot x = f(x, u)` with ``u`` held:
+    :math:`x + \tfrac h6 (k_1 + 2k_2 + 2k_3 + k_4)` (``h`` a number or a symbol: the same arithmetic)."""
+    k1 = f(x, u)
+    k2 = f(x + 0.5 * h * k1, u)
+    k3 = f(x + 0.5 * h * k2, u)
+    k4 = f(x + h * k3, u)
+    return x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def _vector(owner: str, name: str, value: Any, n: int) -> np.ndarray:
@@ -292,11 +313,7 @@ class NonlinearPlant:
         h = T / n
         xk = x
         for _ in range(n):
-            k1 = self.f(xk, u)
-            k2 = self.f(xk + 0.5 * h * k1, u)
-            k3 = self.f(xk + 0.5 * h * k2, u)
-            k4 = self.f(xk + h * k3, u)
-            xk = xk + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+            xk = _rk4_substep(self.f, xk, u, h)
         return ca.Function("rk4_step", [x, u], [xk], ["x", "u"], ["x_next"])
 
     def _cvodes_step(self, T: float) -> ca.Function:
@@ -567,3 +584,220 @@ class NonlinearTrial:
     def __repr__(self) -> str:
         label = f" {self.name!r}" if self.name else ""
         return f"<NonlinearTrial{label}: N={self.N}, {self.nx} states, {self.nu} input(s), {self.ny} output(s)>"
+
+
+# ---------------------------------------------------------------------------- compiled trials
+#: Flags of the compiled trial: optimised, and no contraction into fused multiply-adds (``-ffp-contract=off``)
+#: and no ``-ffast-math``, so that the C code rounds exactly like casadi's virtual machine.
+COMPILE_FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
+
+_LIBRARIES: dict[str, Any] = {}  # content hash of the C source -> ctypes library, or the reason it failed
+_NOTICED: set[str] = set()
+
+_DRIVER = r"""
+/* The trial loop (workbench.nonlinear.CompiledRK4Trial): N periods, each with the sampled feedback
+   u = v(i) - K x(i) held over n RK4 sub-steps of h. */
+#define WB_NX {nx}
+#define WB_NU {nu}
+int wb_trial(const casadi_real* x0, const casadi_real* V, const casadi_real* K, casadi_real h, int n, int N,
+             casadi_real* X) {{
+  const casadi_real* arg[{sz_arg}];
+  casadi_real* res[{sz_res}];
+  casadi_int iw[{sz_iw}];
+  casadi_real w[{sz_w}];
+  casadi_real x[WB_NX], u[WB_NU], xn[WB_NX];
+  int i, j, k, s;
+  for (k = 0; k < WB_NX; ++k) x[k] = x0[k];
+  for (i = 0; i < N; ++i) {{
+    for (j = 0; j < WB_NU; ++j) {{  /* u_j = v_j - K_j0 x_0 - K_j1 x_1 - ..., structural zeros left out */
+      u[j] = V[i * WB_NU + j];
+      for (k = 0; k < WB_NX; ++k)
+        if (K[j * WB_NX + k] != 0.0) u[j] = u[j] - K[j * WB_NX + k] * x[k];
+    }}
+    for (s = 0; s < n; ++s) {{
+      arg[0] = x; arg[1] = u; arg[2] = &h; res[0] = xn;
+      if (wb_rk4_substep(arg, res, iw, w, 0)) return 1;
+      for (k = 0; k < WB_NX; ++k) x[k] = xn[k];
+    }}
+    for (k = 0; k < WB_NX; ++k) X[i * WB_NX + k] = x[k];
+  }}
+  return 0;
+}}
+"""
+
+
+def c_compiler() -> str | None:
+    """The C compiler of the compiled trials: ``$CC`` if it names a program on the PATH, else ``gcc``, else ``cc``."""
+    import shutil
+
+    for name in (os.environ.get("CC", "").strip(), "gcc", "cc"):
+        if name and (path := shutil.which(name)):
+            return path
+    return None
+
+
+def compiled_unavailable() -> str | None:
+    """Why trials cannot be compiled here (``WORKBENCH_NO_JIT`` set, no C compiler), or None if they can."""
+    if os.environ.get("WORKBENCH_NO_JIT", "").strip().lower() in ("1", "true", "yes", "on"):
+        return "WORKBENCH_NO_JIT is set"
+    if c_compiler() is None:
+        return "no C compiler (gcc or cc) on the PATH"
+    return None
+
+
+def compile_notice(what: str, reason: str, fallback: str) -> None:
+    """One line on stderr, once per ``what``: the compiled path is missing for ``reason``; ``fallback`` runs."""
+    if what in _NOTICED:
+        return
+    _NOTICED.add(what)
+    print(f"workbench: {what}: {reason}; using {fallback}", file=sys.stderr)
+
+
+def cache_dir() -> Path | None:
+    """The on-disk cache of compiled trials, ``$XDG_CACHE_HOME/ilc-workbench/compiled`` (default ``~/.cache/...``).
+
+    Created private (mode 0700). None (compile in a temporary directory for this process only) when it cannot be
+    created, or is not owned by this user, or others can write to it: a library loaded from there runs code.
+    """
+    base = os.environ.get("XDG_CACHE_HOME", "").strip() or os.path.join(os.path.expanduser("~"), ".cache")
+    path = Path(base) / "ilc-workbench" / "compiled"
+    try:
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        st = path.stat()
+    except OSError:
+        return None
+    if hasattr(os, "getuid") and (st.st_uid != os.getuid() or st.st_mode & 0o022):
+        return None
+    return path
+
+
+def _library(source: str, stem: str) -> Any:
+    """The shared library compiled from ``source``, loaded with ctypes; cached in the process and on disk.
+
+    The file name carries a hash of the source, the compiler and the flags (a changed model or compiler builds
+    a new library); it is written under a temporary name and renamed, so concurrent processes never load a
+    half-written file. Returns the reason (a str) when compilation fails.
+    """
+    import ctypes
+    import hashlib
+    import subprocess
+    import tempfile
+
+    cc = c_compiler()
+    digest = hashlib.sha256("\0".join([source, str(cc), *COMPILE_FLAGS, ca.__version__]).encode()).hexdigest()[:20]
+    if digest in _LIBRARIES:
+        return _LIBRARIES[digest]
+    where = cache_dir()
+    tmp = None
+    if where is None:
+        tmp = tempfile.TemporaryDirectory(prefix="workbench-compiled-")
+        where = Path(tmp.name)
+    lib_path = where / f"{stem}-{digest}.so"
+    lib: Any = None
+    if lib_path.exists():  # built earlier by this user (the directory is private)
+        try:
+            lib = ctypes.CDLL(str(lib_path))
+        except OSError:
+            lib = None  # a stale or foreign file: build it again
+    if lib is None:
+        fd, c_name = tempfile.mkstemp(suffix=".c", prefix=f"{stem}-", dir=where)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(source)
+        so_tmp = c_name[:-2] + ".so"
+        try:
+            subprocess.run([str(cc), *COMPILE_FLAGS, c_name, "-o", so_tmp, "-lm"], check=True, capture_output=True,
+                           text=True, timeout=300)
+            os.replace(so_tmp, lib_path)
+            lib = ctypes.CDLL(str(lib_path))
+        except (OSError, subprocess.SubprocessError) as exc:
+            detail = getattr(exc, "stderr", "") or str(exc)
+            _LIBRARIES[digest] = f"compiling with {cc} failed ({detail.strip().splitlines()[0] if detail.strip() else exc})"
+            return _LIBRARIES[digest]
+        finally:
+            for leftover in (c_name, so_tmp):
+                with contextlib.suppress(OSError):
+                    os.remove(leftover)
+    _LIBRARIES[digest] = lib
+    if tmp is not None:  # the library stays mapped; the directory goes with the process
+        _TEMPDIRS.append(tmp)
+    return lib
+
+
+_TEMPDIRS: list[Any] = []
+
+
+class CompiledRK4Trial:
+    r"""A trial of :math:`\dot x = f(x, u)` under the sampled state feedback :math:`u(i) = v(i) - K x(i)`, compiled C.
+
+    Each period holds :math:`u(i)` over ``n`` classical RK4 sub-steps of ``h = T / n``, the arithmetic of
+    ``NonlinearPlant(f).discretize(T, n).with_state_feedback(K)`` operation for operation: casadi's code
+    generator writes the sub-step :func:`_rk4_substep` (``h`` an input) as C, a C loop runs the periods and
+    sub-steps, and the whole trial is one ctypes call. Compiled with :data:`COMPILE_FLAGS` (no fused
+    multiply-adds, no fast-math), the states agree with casadi's evaluation to round-off (bit for bit here).
+    The library depends on ``f`` alone (``K``, ``T``, ``n`` are arguments): one per model, cached in the
+    process and on disk (:func:`cache_dir`).
+
+    Build it with :meth:`build`, which returns None (and says why once on stderr) when there is no C
+    compiler, ``WORKBENCH_NO_JIT`` is set or compilation fails; the caller then takes casadi's path.
+    """
+
+    def __init__(self, function: Any, nx: int, nu: int, K: np.ndarray, T: float, n: int) -> None:
+        self._fn = function
+        self.nx, self.nu, self.n = nx, nu, n
+        self.T = T
+        self.h = T / n  # as in NonlinearPlant._rk4_step
+        self.K = np.ascontiguousarray(K, dtype=float)
+
+    @classmethod
+    def build(cls, f: ca.Function, K: Any, T: float, n: int, what: str = "compiled trial",
+              fallback: str = "casadi's evaluation") -> CompiledRK4Trial | None:
+        """The compiled trial of the continuous model ``f`` ``(x, u) -> x_dot`` (an SX Function), feedback ``K``
+        ``(nu, nx)``, period ``T``, ``n`` sub-steps; None when it cannot be compiled (a one-line notice)."""
+        import ctypes
+
+        owner = "CompiledRK4Trial.build"
+        if not isinstance(f, ca.Function) or f.n_in() != 2 or f.n_out() != 1:
+            raise ArgumentTypeError(f"{owner}: f must be a casadi Function (x, u) -> x_dot; got {f!r}")
+        nx, nu = int(f.numel_in(0)), int(f.numel_in(1))
+        K = as_real_array(owner, "K", K, ndim=2)
+        check_shape(owner, "K", K, (nu, nx))
+        T, n = positive_float(owner, "T", T), positive_int(owner, "n", n)
+        reason = compiled_unavailable()
+        if reason is None and not f.is_a("SXFunction"):
+            reason = "the model is not a casadi SX Function (code generation needs the scalar graph)"
+        if reason is not None:
+            compile_notice(what, reason, fallback)
+            return None
+        x, u, h = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
+        sub = ca.Function("wb_rk4_substep", [x, u, h], [_rk4_substep(f, x, u, h)], ["x", "u", "h"], ["x_next"])
+        cg = ca.CodeGenerator("wb_trial.c", {"with_header": False, "casadi_real": "double"})
+        cg.add(sub)
+        source = cg.dump() + _DRIVER.format(nx=nx, nu=nu, sz_arg=max(1, sub.sz_arg()), sz_res=max(1, sub.sz_res()),
+                                            sz_iw=max(1, sub.sz_iw()), sz_w=max(1, sub.sz_w()))
+        lib = _library(source, "wb_trial")
+        if isinstance(lib, str):
+            compile_notice(what, lib, fallback)
+            return None
+        fn = lib.wb_trial
+        ptr = ctypes.POINTER(ctypes.c_double)
+        fn.argtypes = [ptr, ptr, ptr, ctypes.c_double, ctypes.c_int, ctypes.c_int, ptr]
+        fn.restype = ctypes.c_int
+        return cls(fn, nx, nu, K, T, n)
+
+    def __call__(self, x0: Any, V: Any) -> np.ndarray:
+        """The states ``x(0..N)``, ``(N + 1, nx)``, from ``x0`` ``(nx,)`` for the inputs ``v`` ``(N, nu)``."""
+        import ctypes
+
+        x0 = np.ascontiguousarray(x0, dtype=float).reshape(self.nx)
+        V = np.ascontiguousarray(V, dtype=float)
+        N = V.shape[0]
+        if V.shape != (N, self.nu):
+            raise DimensionError(f"CompiledRK4Trial: v must have shape (N, {self.nu}); got {V.shape}")
+        X = np.empty((N + 1, self.nx))
+        X[0] = x0
+        ptr = ctypes.POINTER(ctypes.c_double)
+        rc = self._fn(x0.ctypes.data_as(ptr), V.ctypes.data_as(ptr), self.K.ctypes.data_as(ptr), self.h, self.n, N,
+                      X[1:].ctypes.data_as(ptr))
+        if rc:
+            raise SolverFailure(f"CompiledRK4Trial: the generated RK4 sub-step returned the error code {rc}")
+        return X

@@ -52,7 +52,7 @@ from ..exceptions import (  # noqa: F401 - ArmDivergenceError, UnreachableError 
     UnreachableError,
     WorkbenchError,
 )
-from ..nonlinear import NonlinearPlant
+from ..nonlinear import CompiledRK4Trial, NonlinearPlant
 from ..plants import Plant
 from ..servo import SUZUKI_WN, SUZUKI_ZETA, DCMotorJoint, servo, suzuki_gains
 
@@ -225,6 +225,7 @@ class TwoLinkArm:
         self.ode: ca.Function = arm_ode(self.params, k.Jm, k.Dm, k.KE, k.KT, k.Ra, k.La, k.N)
         self._steps: dict[tuple, ca.Function] = {}
         self._trials: dict[tuple, ca.Function] = {}
+        self._compiled: dict[tuple, CompiledRK4Trial | None] = {}
         self._cache: dict[str, NonlinearPlant] = {}
 
     @classmethod
@@ -380,9 +381,7 @@ class TwoLinkArm:
         T = positive_float(owner, "T", T)
         Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
         n = self.default_substeps(T) if substeps is None else positive_int(owner, "substeps", substeps)
-        K = np.zeros((2, 6))
-        K[[0, 1], [0, 1]] = Kp
-        K[[0, 1], [2, 3]] = Kv
+        K = self._servo_gain_matrix(Kp, Kv)
         return self.plant().discretize(T, substeps=n).with_state_feedback(K, name="servoed two-link arm")
 
     def servo_step(self, T: float, Kp, Kv, substeps: int | None = None) -> ca.Function:
@@ -392,7 +391,15 @@ class TwoLinkArm:
         ``substeps`` sub-steps (default :meth:`default_substeps`). Built once per arguments and cached:
         the step of :meth:`servo_plant`, ``plant().discretize(T, substeps).with_state_feedback(K)``.
         """
-        owner = "TwoLinkArm.servo_step"
+        T, Kp, Kv, n = self._servo_arguments("TwoLinkArm.servo_step", T, Kp, Kv, substeps)
+        key = (T, tuple(Kp), tuple(Kv), n)
+        if key not in self._steps:  # the generic path: the arm's plant, sampled, under the sampled servo
+            self._steps[key] = self.servo_plant(T, Kp, Kv, n).step
+        return self._steps[key]
+
+    def _servo_arguments(self, owner: str, T: float, Kp, Kv, substeps: int | None
+                         ) -> tuple[float, np.ndarray, np.ndarray, int]:
+        """``(T, Kp, Kv, n)`` checked; sub-steps too coarse for the electrical poles are refused."""
         T = positive_float(owner, "T", T)
         Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
         n = self.default_substeps(T) if substeps is None else positive_int(owner, "substeps", substeps)
@@ -402,10 +409,31 @@ class TwoLinkArm:
                 f"{owner}: {n} sub-steps of {T / n * 1e3:.3g} ms are too coarse for the electrical time constant"
                 f" {1e3 / fastest:.3g} ms (RK4 needs h |lambda| < 2.785; use >= {int(np.ceil(T * fastest / 2.0))})"
             )
+        return T, Kp, Kv, n
+
+    @staticmethod
+    def _servo_gain_matrix(Kp: np.ndarray, Kv: np.ndarray) -> np.ndarray:
+        """``K`` ``(2, 6)`` of the sampled servo ``v = U - K x``: ``Kp`` on the angles, ``Kv`` on the velocities."""
+        K = np.zeros((2, 6))
+        K[[0, 1], [0, 1]] = Kp
+        K[[0, 1], [2, 3]] = Kv
+        return K
+
+    def compiled_trial(self, T: float, Kp, Kv, substeps: int | None = None) -> CompiledRK4Trial | None:
+        """The trial of :meth:`servo_step` compiled to C (:class:`~workbench.nonlinear.CompiledRK4Trial`), or None.
+
+        The same RK4 scheme and servo, operation for operation (the states agree with :meth:`trial_function`
+        to round-off; bit for bit with gcc here); one library per arm (its ODE constants), compiled on first
+        use and kept on disk. None, with a one-line notice, when there is no C compiler, ``WORKBENCH_NO_JIT``
+        is set or compilation fails: :meth:`simulate_trial` then runs :meth:`trial_function`.
+        """
+        T, Kp, Kv, n = self._servo_arguments("TwoLinkArm.compiled_trial", T, Kp, Kv, substeps)
         key = (T, tuple(Kp), tuple(Kv), n)
-        if key not in self._steps:  # the generic path: the arm's plant, sampled, under the sampled servo
-            self._steps[key] = self.servo_plant(T, Kp, Kv, n).step
-        return self._steps[key]
+        if key not in self._compiled:
+            self._compiled[key] = CompiledRK4Trial.build(
+                self.ode, self._servo_gain_matrix(Kp, Kv), T, n, what="two-link arm trial in C",
+                fallback="casadi's mapaccum")
+        return self._compiled[key]
 
     def trial_function(self, T: float, Kp, Kv, N: int, substeps: int | None = None) -> ca.Function:
         """``(x0[6], U[2, N]) -> X[6, N]``: :meth:`servo_step` over ``N`` periods as one ``mapaccum`` (cached)."""
@@ -417,11 +445,13 @@ class TwoLinkArm:
             self._trials[key] = step.mapaccum("arm_trial", N)
         return self._trials[key]
 
-    def simulate_trial(self, T: float, Kp, Kv, U, x0=None, substeps: int | None = None) -> ArmTrial:
+    def simulate_trial(self, T: float, Kp, Kv, U, x0=None, substeps: int | None = None,
+                       compiled: bool = True) -> ArmTrial:
         """Run one trial of the servo command ``U`` ``(N, 2)`` from ``x0`` ``(6,)`` (default: zeros).
 
-        One call of :meth:`trial_function`. Raises ``ArmDivergenceError`` naming the first sample whose
-        state is not finite.
+        One call of :meth:`compiled_trial` (C) when a C compiler is present and ``compiled`` is True, else
+        of :meth:`trial_function` (casadi's virtual machine); both run the same arithmetic. Raises
+        ``ArmDivergenceError`` naming the first sample whose state is not finite.
         """
         owner = "TwoLinkArm.simulate_trial"
         Kp, Kv = _gains(owner, "Kp", Kp), _gains(owner, "Kv", Kv)
@@ -430,8 +460,12 @@ class TwoLinkArm:
         N = U.shape[0]
         x0 = np.zeros(6) if x0 is None else as_real_array(owner, "x0", x0).ravel()
         check_shape(owner, "x0", x0, (6,))
-        F = self.trial_function(T, Kp, Kv, N, substeps)
-        X = np.vstack([x0, np.asarray(F(x0, U.T)).T])
+        C = self.compiled_trial(T, Kp, Kv, substeps) if compiled else None
+        if C is not None:
+            X = C(x0, U)
+        else:
+            F = self.trial_function(T, Kp, Kv, N, substeps)
+            X = np.vstack([x0, np.asarray(F(x0, U.T)).T])
         T = float(T)
         t = T * np.arange(N + 1)
         k = first_non_finite(X)
