@@ -23,8 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from . import _jit, _sim_kernels
 from ._limits import check_dense, check_samples, dense_bytes, get_memory_budget
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_int
+from .exceptions import ArgumentError, DimensionError
 from .plants import Plant, PlantLike, as_plant
 
 __all__ = [
@@ -57,14 +59,39 @@ def block_toeplitz(h: np.ndarray, N: int, shift: int, first: int | None = None) 
     ``first = shift`` (the default) keeps the blocks with ``i >= l``: the lower-triangular lifted
     plant. ``first = 0`` also keeps the ``shift`` super-diagonals that a map whose Markov
     parameters start at ``h_0`` needs (a state disturbance, for relative degree ``shift >= 2``).
-    ``h`` has shape ``(>= N + shift, p, q)``; the result is ``(N p, N q)``, built by one
-    fancy-indexing gather (no Python loop over blocks).
+    ``h`` has shape ``(>= N + shift, p, q)``; the result is ``(N p, N q)``.
+
+    Built like ``scipy.linalg.toeplitz``, at its speed: the blocks are laid out once in reversed
+    order, zero-padded, ``R[a, j q + b] = h_{N - 1 + shift - j}[a, b]`` (zero where the index is below
+    ``first``), so that row ``a`` of block row ``i`` is the contiguous slice
+    ``R[a, (N - 1 - i) q : (2 N - 1 - i) q]``; a strided view of ``R`` with a negative step along ``i``
+    is the whole matrix, copied once (no temporary beyond ``G`` and the ``(2N - 1) p q`` of ``R``).
     """
-    p, q = h.shape[1:]
-    k = np.arange(N)[:, None] - np.arange(N)[None, :] + shift
-    keep = k >= (shift if first is None else first)
-    blocks = np.where(keep[:, :, None, None], h[np.clip(k, 0, None)], 0.0)
-    return blocks.transpose(0, 2, 1, 3).reshape(N * p, N * q)
+    h = np.asarray(h, dtype=float)
+    if h.ndim != 3:
+        raise DimensionError(f"block_toeplitz: h must have shape (K, p, q); got {h.shape}")
+    N = positive_int("block_toeplitz", "N", N)
+    if isinstance(shift, bool) or not isinstance(shift, (int, np.integer)) or shift < 0:
+        raise ArgumentError(f"block_toeplitz: shift must be an integer >= 0; got {shift!r}")
+    lo = int(shift) if first is None else first
+    if isinstance(lo, bool) or not isinstance(lo, (int, np.integer)) or lo < 0:
+        raise ArgumentError(f"block_toeplitz: first must be an integer >= 0 or None; got {first!r}")
+    K, p, q = h.shape
+    top = N - 1 + int(shift)  # the largest index a block uses: h_{N - 1 + shift} at block (N - 1, 0)
+    if K <= top:
+        raise DimensionError(f"block_toeplitz: h must have at least N + shift = {top + 1} blocks; got {K}")
+    # R[:, j, :] = h_{top - j} for j = 0 .. 2N - 2 (index top - j from N - 1 + shift down to shift - N + 1)
+    R = np.zeros((p, 2 * N - 1, q))
+    kept = max(0, min(2 * N - 1, top - lo + 1))  # j < kept  <=>  top - j >= first
+    if kept:
+        R[:, :kept, :] = h[top - kept + 1 : top + 1][::-1].transpose(1, 0, 2)
+    R = R.reshape(p, (2 * N - 1) * q)
+    step = R.strides[1]
+    view = np.lib.stride_tricks.as_strided(R[:, (N - 1) * q :], shape=(N, p, N * q),
+                                           strides=(-q * step, R.strides[0], step), writeable=False)
+    out = np.empty((N, p, N * q))
+    np.copyto(out, view)
+    return out.reshape(N * p, N * q)
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,7 +155,7 @@ class LiftedSystem:
         (``workbench.set_memory_budget``) it raises ``MemoryBudgetError`` before allocating.
         """
         if "G" not in self._cache:
-            # the gather in block_toeplitz holds an (N, N, ny, nu) block array as large as G itself
+            # the budget rule counts twice G (tests/unit/test_limits.py); the build holds G and O(N) more
             check_dense("LiftedSystem.G", f"the dense ({self.N * self.ny}, {self.N * self.nu}) lifted plant",
                         2 * dense_bytes(self.N * self.ny, self.N * self.nu), _STRUCTURED_HINT)
             h = self.plant.markov(self.N + self.r)
@@ -144,6 +171,9 @@ class LiftedSystem:
                         f"the dense ({self.N * p.ny}, {self.N * p.nx}) state-disturbance map",
                         2 * dense_bytes(self.N * p.ny, self.N * p.nx),
                         "LiftedSystem.response(u, w) simulates the state disturbance without it (O(N) memory).")
+            if p.nx == 0:  # a static gain has no state to disturb
+                self._cache["Gw"] = np.zeros((self.N * p.ny, 0))
+                return self._cache["Gw"]
             h = Plant(p.A, np.eye(p.nx), p.C, np.zeros((p.ny, p.nx)), p.dt).markov(self.N + self.r)
             # w(l) reaches y(i + r) through h_{i - l + r} for every l < i + r: for r >= 2 that
             # includes r - 1 blocks above the diagonal (the input map G has none: h_k = 0, k < r)
@@ -155,14 +185,19 @@ class LiftedSystem:
         r"""Free response :math:`C A^{i+r} x_0` over the trial, a lifted vector of length ``N ny``."""
         if "d" not in self._cache:
             p = self.plant
-            res = p.simulate(np.zeros((self.N + self.r, p.nu)), x0=self.x0)
-            self._cache["d"] = vec(res.y[self.r :])
+            y = _sim_kernels.trial_output(p.A, p.B, p.C, p.D, np.zeros((self.N, p.nu)), self.r, x0=self.x0)
+            self._cache["d"] = vec(y)
         return self._cache["d"]
 
     def _use_dense(self) -> bool:
+        """The dense ``G`` when it is cached; else for short trials, unless the compiled simulation runs
+        (``N >= _sim_kernels.COMPILED_MIN_SAMPLES`` with numba: O(N) per product, where building ``G``
+        for it would cost O(N^2))."""
         if "G" in self._cache:
             return True
         if self.N > DENSE_LIMIT:
+            return False
+        if self.N >= _sim_kernels.COMPILED_MIN_SAMPLES and _jit.available():
             return False
         # a short trial whose dense G would not fit the budget takes the structured path too
         return 2 * dense_bytes(self.N * self.ny, self.N * self.nu) <= get_memory_budget()
@@ -173,23 +208,22 @@ class LiftedSystem:
         if self._use_dense():
             return unvec(self.G @ vec(u), self.ny)
         p = self.plant
-        u_ext = np.vstack([u, np.zeros((self.r, p.nu))])
-        return p.simulate(u_ext).y[self.r :]
+        return _sim_kernels.trial_output(p.A, p.B, p.C, p.D, u, self.r)
 
     def apply_adjoint(self, e) -> np.ndarray:
         r""":math:`G^T \mathbf e` as an ``(N, nu)`` signal.
 
-        For long trials, the adjoint system :math:`(A^T, C^T, B^T, D^T)` run backwards in time.
+        For long trials, the adjoint system :math:`(A^T, C^T, B^T, D^T)` run backwards in time: the
+        backward sweep :math:`\lambda(l-1) = A^T \lambda(l) + C^T e(l - r)`,
+        :math:`(G^T e)(l) = B^T \lambda(l) + D^T e(l - r)` from :math:`\lambda(N + r - 1) = 0`
+        (:mod:`workbench._sim_kernels`).
         """
         e = as_trial_signal("LiftedSystem.apply_adjoint", "e", e, self.N, self.ny)
         if self._use_dense():
             return unvec(self.G.T @ vec(e), self.nu)
         p = self.plant
-        adj = Plant(p.A.T, p.C.T, p.B.T, p.D.T, p.dt)
         # (G^T e)(l) = sum_{i>=l} h_{i-l+r}^T e(i): an anti-causal filter with the shift r
-        rev = np.vstack([e[::-1], np.zeros((self.r, p.ny))])
-        y = adj.simulate(rev).y[self.r :]
-        return y[::-1]
+        return _sim_kernels.trial_adjoint(p.A, p.B, p.C, p.D, e, self.r)
 
     def response(self, u, w=None) -> np.ndarray:
         r"""Output of a trial, :math:`G \mathbf u + \mathbf d` (+ :math:`G_w \mathbf w`), as ``(N, ny)``.
@@ -208,9 +242,7 @@ class LiftedSystem:
             if w is not None:
                 y = y + self.G_disturbance @ vec(w)
             return unvec(y, self.ny)
-        u_ext = np.vstack([u, np.zeros((self.r, p.nu))])
-        w_ext = None if w is None else np.vstack([w, np.zeros((self.r, p.nx))])
-        return p.simulate(u_ext, x0=self.x0, w=w_ext).y[self.r :]
+        return _sim_kernels.trial_output(p.A, p.B, p.C, p.D, u, self.r, x0=self.x0, w=w)
 
 
 def lift(plant: PlantLike, N: int, x0=None, *, max_samples: int | None = None) -> LiftedSystem:

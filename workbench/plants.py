@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 import numpy as np
 import scipy.linalg as sla
 
+from . import _sim_kernels
 from ._validation import as_real_array, check_shape, positive_float, positive_int
 from .exceptions import (
     ArgumentError,
@@ -492,17 +493,8 @@ class Plant:
         the largest are set to zero (no subnormal numbers).
         """
         n = positive_int(f"{self._label()}.markov", "n", n)
-        h = np.empty((n, self.ny, self.nu))
-        h[0] = self.D
-        v = self.B.copy()
-        A, C = self.A, self.C
-        for k in range(1, n):
-            h[k] = C @ v
-            v = A @ v
-            # stop early once the powers have decayed to nothing
-            if k > 2 * self.nx + 2 and not np.any(np.abs(v) > 1e-300):
-                h[k + 1 :] = 0.0
-                break
+        # compiled for long sequences (workbench._sim_kernels); it stops once A^k B has decayed below 1e-300
+        h = _sim_kernels.markov(self.A, self.B, self.C, self.D, n)
         peak = np.max(np.abs(h)) if h.size else 0.0
         if peak > 0:
             h[np.abs(h) < MARKOV_FLUSH * peak] = 0.0
@@ -558,7 +550,9 @@ class Plant:
     def simulate(self, u, x0=None, w=None) -> SimulationResult:
         r"""Simulate a sampled plant: :math:`x(i+1) = A x(i) + B u(i) + w(i)`, :math:`y = Cx + Du`.
 
-        ``u`` is ``(n, nu)``; ``w`` (a state disturbance) is ``(n, nx)`` or ``None``.
+        ``u`` is ``(n, nu)``; ``w`` (a state disturbance) is ``(n, nx)`` or ``None``. The recursion runs
+        as a compiled loop (numba, :mod:`workbench._sim_kernels`) for long signals, as a NumPy loop for
+        short ones or without numba; both agree to round-off and give the whole state trajectory.
         """
         self.require_discrete("simulate")
         owner = self._label() + ".simulate"
@@ -569,17 +563,10 @@ class Plant:
         n = u.shape[0]
         x = np.zeros(self.nx) if x0 is None else as_real_array(owner, "x0", x0).reshape(-1)
         check_shape(owner, "x0", x, (self.nx,))
-        bu = u @ self.B.T
         if w is not None:
             w = as_real_array(owner, "w", w)
             check_shape(owner, "w", w, (n, self.nx))
-            bu = bu + w
-        X = np.empty((n + 1, self.nx))
-        X[0] = x
-        A_T = self.A.T
-        for i in range(n):
-            X[i + 1] = X[i] @ A_T + bu[i]
-        y = X[:n] @ self.C.T + u @ self.D.T
+        X, y = _sim_kernels.simulate(self.A, self.B, self.C, self.D, u, x, w)
         return SimulationResult(y=y, x=X)
 
     def __repr__(self) -> str:
