@@ -9,9 +9,10 @@ timed separately; the modes take turns, run after run, so that other load on the
 of them alike. Every mode must return the same numbers as the single-process sweep.
 
 BLAS threads matter: numpy's OpenBLAS uses every core in each process unless told otherwise, so a
-local pool of 2 processes on 2 cores runs 4 BLAS threads, while Dask's workers set
-``OPENBLAS_NUM_THREADS=1`` (and OMP, MKL) themselves. Compare with ``OPENBLAS_NUM_THREADS=1 .venv/bin/python
-benchmarks/sweeps.py``.
+local pool of 2 processes on 2 cores would run 4 BLAS threads; ``sweep`` limits each pool worker, and
+since issue 14 the one in-process worker too, to one thread (``threadpoolctl``), as Dask's workers do
+themselves (``OPENBLAS_NUM_THREADS=1``). ``ratios(quick)`` (for ``benchmarks/limits.py``) gives the time
+per point on one worker over that on the 2-process pool, with one worker without the limit alongside.
 """
 
 from __future__ import annotations
@@ -49,6 +50,35 @@ def timed(pts, **kwargs) -> tuple[float, list]:
     t0 = time.perf_counter()
     res = sweep(sweep_point, pts, **kwargs)
     return time.perf_counter() - t0, res
+
+
+def ratios(quick: bool) -> list[dict]:
+    """Issue 14's row: the sweep's wall time per point on one worker (in this process, one BLAS thread since
+    issue 14) over that on a local pool of 2 processes; the limit is 2, the pool's processes (more means
+    the one worker is handicapped, as it was by its BLAS threads: 5.7x). The quick grid is 5 x 5."""
+    pts = points(quick)
+    timed(pts, workers=1)  # warm-up: imports, numba's and casadi's first builds
+    walls: dict[str, list[float]] = {"one": [], "pool": [], "unlimited": []}
+    same = True
+    for _ in range(1 if quick else 3):  # round robin, so that other load hits the modes alike
+        w1, r1 = timed(pts, workers=1)
+        w2, r2 = timed(pts, workers=2)
+        _setup_for.cache_clear()
+        t0 = time.perf_counter()
+        r0 = [sweep_point(p) for p in pts]  # one worker before issue 14: BLAS threads not limited
+        walls["unlimited"].append(time.perf_counter() - t0)
+        walls["one"].append(w1)
+        walls["pool"].append(w2)
+        same = same and r1 == r2 == r0
+    one, pool, free = (1e3 * statistics.median(walls[k]) / len(pts) for k in ("one", "pool", "unlimited"))
+    blas = os.environ.get("OPENBLAS_NUM_THREADS", "unset")
+    return [{
+        "target": f"sweep, one worker / 2-process pool, wall per point ({len(pts)} Kim-Bien points)",
+        "measured": one / pool, "limit": 2.0, "unit": "x",
+        "detail": (f"one worker {one:.3g} ms/point (one BLAS thread), pool {pool:.3g} ms/point, one worker without"
+                   f" the BLAS limit {free:.3g} ms/point; medians of {len(walls['one'])} run(s); {os.cpu_count()} cores,"
+                   f" OPENBLAS_NUM_THREADS {blas}; results identical: {same}"),
+    }]
 
 
 def main() -> None:

@@ -763,7 +763,7 @@ class CompiledRK4Trial:
         check_shape(owner, "K", K, (nu, nx))
         T, n = positive_float(owner, "T", T), positive_int(owner, "n", n)
         reason = compiled_unavailable()
-        if reason is None and not f.is_a("SXFunction"):
+        if not f.is_a("SXFunction"):
             reason = "the model is not a casadi SX Function (code generation needs the scalar graph)"
         if reason is not None:
             compile_notice(what, reason, fallback)

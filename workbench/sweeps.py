@@ -75,7 +75,10 @@ def sweep(
 ) -> list[T]:
     """``[func(p) for p in points]``, on ``workers`` processes (``None``: all cores; ``1``: here).
 
-    ``func`` must be importable by the workers (a module-level function).
+    ``func`` must be importable by the workers (a module-level function). Each local worker, this
+    process included when ``workers=1``, runs its points with one BLAS / OpenMP thread
+    (``threadpoolctl.threadpool_limits(1)``; restored afterwards in this process): the workers are the
+    parallelism.
 
     Parameters
     ----------
@@ -84,8 +87,8 @@ def sweep(
     points
         The points, each passed to ``func`` as its single argument.
     workers
-        Local processes (``None``: all cores; ``1``: in this process). Ignored with ``scheduler``:
-        the cluster decides.
+        Local processes (``None``: all cores; ``1``: in this process, with one BLAS thread). Ignored
+        with ``scheduler``: the cluster decides.
     progress
         Show a tqdm progress bar on stderr.
     chunksize
@@ -141,7 +144,14 @@ def sweep(
             from tqdm.auto import tqdm
 
             it = tqdm(it, total=len(points), desc="sweep", leave=False)
-        return list(it)
+        if n > 1:  # a single point of a parallel sweep: its own BLAS threads may use the cores
+            return list(it)
+        # one worker is one core, with one BLAS thread like each pool worker (issue 14: without the limit
+        # OpenBLAS's threads on the small matrices of a sweep made one worker 5.7x slower than the pool)
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(1):
+            return list(it)
     chunk = chunksize or max(1, len(points) // (4 * n))
     # one BLAS thread per worker: the workers are the parallelism (benchmarks/sweeps.py measured
     # a 2-worker pool 3x slower than one process when each worker's OpenBLAS used both cores)

@@ -5,6 +5,7 @@ servo, ``mapaccum`` over the trial, evaluated by casadi's virtual machine). The 
 operations in the same order with no fused multiply-adds, so the joint trajectories agree to round-off
 (rtol 1e-12 asked; they are equal bit for bit with gcc). Also: a generic model (the damped pendulum), the
 fallback when there is no compiler, ``WORKBENCH_NO_JIT`` is set or compilation fails, and the disk cache.
+Last, issue 14's other piece of this work: ``sweep(..., workers=1)`` runs with one BLAS thread like a pool worker.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from workbench.nonlinear import CompiledRK4Trial, NonlinearPlant
 from workbench.servo import DCMotorJoint
 from workbench.simulation.arm import ArmParameters, Link, TwoLinkArm
 
-pytestmark = pytest.mark.skipif(nl.c_compiler() is None, reason="no C compiler: the fallback tests cover this case")
+needs_cc = pytest.mark.skipif(nl.c_compiler() is None, reason="no C compiler here: only the fallback is tested")
 
 RTOL = 1e-12
 
@@ -80,17 +81,20 @@ def assert_same_trial(arm: TwoLinkArm, T: float, N: int, seed: int, substeps=Non
             getattr(ref, name)).max(), err_msg=name)
 
 
+@needs_cc
 # ---------------------------------------------------------------------- the arm against casadi's path
 @pytest.mark.parametrize("T", [0.002, 0.012, 0.030])
 def test_paper_arm_compiled_equals_casadi(T):
     assert_same_trial(TwoLinkArm.suzuki(), T, int(round(0.6 / T)), seed=1)
 
 
+@needs_cc
 @pytest.mark.parametrize("seed, gravity", [(2, 0.0), (3, 9.81), (4, 9.81)])
 def test_perturbed_arm_compiled_equals_casadi(seed, gravity):
     assert_same_trial(perturbed_arm(seed, gravity), 0.012, 60, seed=seed, substeps=60)
 
 
+@needs_cc
 def test_lossless_arm_and_explicit_substeps():
     arm = TwoLinkArm.suzuki(gravity=9.81).without_losses()  # free motion: every gain a structural zero
     assert_same_trial(arm, 0.004, 100, seed=5, substeps=17, free=True)
@@ -98,6 +102,7 @@ def test_lossless_arm_and_explicit_substeps():
         arm.compiled_trial(0.012, *arm.design_gains(0.012), substeps=2)
 
 
+@needs_cc
 def test_one_library_per_arm_and_other_gains_reuse_it(cache_home):
     arm = TwoLinkArm.suzuki()
     a = arm.compiled_trial(0.012, *arm.design_gains(0.012))
@@ -109,6 +114,7 @@ def test_one_library_per_arm_and_other_gains_reuse_it(cache_home):
     assert len(list((cache_home / "ilc-workbench" / "compiled").glob("wb_trial-*.so"))) >= 2
 
 
+@needs_cc
 def test_divergence_is_detected_on_the_compiled_path():
     arm = TwoLinkArm.suzuki()
     T = 0.012
@@ -127,6 +133,7 @@ def pendulum(x, u):
     return ca.vertcat(x[1], -9.81 * ca.sin(x[0]) - 0.3 * x[1] + u[0])
 
 
+@needs_cc
 def test_generic_model_against_discretize_with_state_feedback():
     rng = np.random.default_rng(8)
     plant = NonlinearPlant(pendulum, [[1.0, 0.0]], nx=2, nu=1)
@@ -170,6 +177,7 @@ def test_fallback_with_workbench_no_jit(monkeypatch, capsys):
     assert "WORKBENCH_NO_JIT" in reference_and_fallback(capsys)
 
 
+@needs_cc
 def test_fallback_when_compilation_fails(monkeypatch, capsys):
     monkeypatch.setattr(nl, "COMPILE_FLAGS", (*nl.COMPILE_FLAGS, "--no-such-option-for-the-compiler"))
     monkeypatch.setattr(nl, "_LIBRARIES", {})
@@ -183,6 +191,7 @@ def test_fallback_for_a_model_that_is_not_sx(capsys):
     assert "not a casadi SX Function" in capsys.readouterr().err
 
 
+@needs_cc
 def test_library_is_loaded_from_the_disk_cache_without_compiling(monkeypatch):
     arm = perturbed_arm(10, 0.0)
     T = 0.012
@@ -199,6 +208,7 @@ def test_library_is_loaded_from_the_disk_cache_without_compiling(monkeypatch):
     np.testing.assert_array_equal(fresh.simulate_trial(T, Kp, Kv, U, x0).x, first.x)
 
 
+@needs_cc
 def test_a_cache_others_can_write_is_not_used(tmp_path, monkeypatch):
     home = tmp_path / "shared"
     (home / "ilc-workbench" / "compiled").mkdir(parents=True)
@@ -212,3 +222,24 @@ def test_a_cache_others_can_write_is_not_used(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "mine"))
     mine = nl.cache_dir()
     assert mine is not None and stat.S_IMODE(mine.stat().st_mode) == 0o700
+
+
+# ---------------------------------------------------------------------- sweep with one worker (issue 14)
+def blas_threads(_point) -> list[int]:
+    """The thread counts of the BLAS / OpenMP pools loaded in this process, as the sweep's function sees them."""
+    from threadpoolctl import threadpool_info
+
+    return [info["num_threads"] for info in threadpool_info()]
+
+
+def test_one_worker_sweep_runs_with_one_blas_thread_and_restores_the_limit():
+    from threadpoolctl import threadpool_limits
+
+    from workbench.sweeps import sweep
+
+    with threadpool_limits(2):  # as on a machine of 2 cores or more, whatever this one has
+        before = blas_threads(None)
+        assert before and max(before) == 2  # numpy's BLAS is loaded: a real check
+        assert sweep(blas_threads, [0, 1, 2], workers=1) == [[1] * len(before)] * 3
+        assert blas_threads(None) == before  # this process gets its threads back
+        assert sweep(blas_threads, [0], workers=2) == [before]  # one point alone keeps its BLAS threads
