@@ -59,7 +59,7 @@ from .exceptions import (
 
 __all__ = [
     "BandedKKT", "Bounds", "Certificate", "ConstraintFamily", "ConvexProgramme", "InputBounds", "KKTCertificate",
-    "QuadraticProgramme", "SOCPCertificate", "Solution", "block_diagonal", "block_sqrt", "block_weights",
+    "ProgrammeChecks", "QuadraticProgramme", "SOCPCertificate", "Solution", "block_diagonal", "block_sqrt", "block_weights",
     "check_status", "kkt_certificate", "lifted_programme",
 ]
 
@@ -622,7 +622,81 @@ def check_status(owner: str, status: str | None, solver: str, what: str = "progr
                         f" {cps.OPTIMAL!r}){hint}")
 
 
-class ConvexProgramme:
+class ProgrammeChecks:
+    """What every solver of a :class:`QuadraticProgramme` shares: the scale of a solve's data and the check
+    of a claimed infeasibility against two candidate points. A subclass sets ``qp``, ``solver`` (its name),
+    ``scale_`` (at each solve) and ``_infeasibility_message(status)``."""
+
+    qp: QuadraticProgramme
+    solver: str
+    scale_: float
+
+    @staticmethod
+    def scale_of(m: np.ndarray, sides) -> float:
+        r"""The scale :math:`\sigma` of one solve: :math:`\|m\|_\infty`, else the largest finite constraint
+        side (``m = 0``), else 1; a power of 2, so that dividing by it is exact."""
+        big = float(np.max(np.abs(m))) if m.size else 0.0
+        if not (big > 0 and np.isfinite(big)):
+            vals = [np.abs(v[np.isfinite(v)]) for _, lo, _, hi in sides for v in (lo, hi) if v is not None]
+            vals = [v for v in vals if v.size]
+            big = max((float(v.max()) for v in vals), default=0.0)
+        if not (big > 0 and np.isfinite(big)):
+            return 1.0
+        return float(2.0 ** np.round(np.log2(big)))
+
+    def feasible_point(self, u: np.ndarray, e: np.ndarray, rtol: float = 1e-9) -> str | None:
+        r"""Which of two candidate inputs meets every constraint of the programme at ``(u_k, e_k)``, if any.
+
+        ``"the previous input"`` (:math:`\Delta u = 0`, so :math:`z = 0`: the dynamics of the increment are
+        homogeneous) or ``"u = 0"`` (:math:`\Delta u = -u_k`, the states of the sparse formulation from
+        :math:`A_{eq} z = 0`); None when neither does. A constraint counts as met within ``rtol`` times the
+        size of its sides. Used to refuse a solver's claim of infeasibility that a point disproves.
+        """
+        qp = self.qp
+        n_in = qp.n_input
+        cands = [("the previous input", np.zeros(qp.n))]
+        du = -np.asarray(u, dtype=float)
+        if qp.A_eq is None or not qp.A_eq.shape[0]:
+            cands.append(("u = 0", np.concatenate([du, np.zeros(qp.n - n_in)])))
+        else:
+            import scipy.sparse.linalg as spla
+
+            A_eq = sp.csc_matrix(qp.A_eq)
+            Au, Ax = A_eq[:, :n_in], A_eq[:, n_in:]
+            if Ax.shape[0] == Ax.shape[1]:
+                x = spla.spsolve(sp.csc_matrix(Ax), -(Au @ du))
+                cands.append(("u = 0", np.concatenate([du, np.atleast_1d(x)])))
+        for name, z in cands:
+            ok = np.all(np.isfinite(z))
+            for fam in qp.families:
+                if not ok:
+                    break
+                o = fam.offset(u, e)
+                v = fam.A @ z + o
+                size = np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(fam.lower), fam.lower, 0)),
+                                                  np.abs(np.where(np.isfinite(fam.upper), fam.upper, 0))))
+                tol = rtol * size
+                ok = bool(np.all(v >= fam.lower - tol) and np.all(v <= fam.upper + tol))
+            if ok:
+                return name
+        return None
+
+    def _checked_infeasibility(self, status: str, u: np.ndarray, e: np.ndarray) -> str:
+        """The message of a certified infeasibility; ``SolverFailure`` when a feasible point disproves it."""
+        point = self.feasible_point(u, e)
+        if point is not None:
+            raise SolverFailure(
+                f"{self.solver}: the {self.qp.formulation} programme was reported {status} (on data scaled by"
+                f" {self.scale_:.3g}), but {point} meets every constraint: the claim is a numerical failure,"
+                " not an infeasibility (rescale the weights or bounds, or try another solver)"
+            )
+        return self._infeasibility_message(status)
+
+    def _infeasibility_message(self, status: str) -> str:  # pragma: no cover - each solver names its own
+        raise NotImplementedError
+
+
+class ConvexProgramme(ProgrammeChecks):
     """A :class:`QuadraticProgramme` posed once in cvxpy (DPP) and re-solved per trial.
 
     Parameters
@@ -735,67 +809,6 @@ class ConvexProgramme:
         stats = self.problem.solver_stats
         return Solution(qp, u, e, z, nu, self._multipliers(sigma), status, wall,
                         None if stats is None else stats.solve_time)
-
-    @staticmethod
-    def scale_of(m: np.ndarray, sides) -> float:
-        r"""The scale :math:`\sigma` of one solve: :math:`\|m\|_\infty`, else the largest finite constraint
-        side (``m = 0``), else 1; a power of 2, so that dividing by it is exact."""
-        big = float(np.max(np.abs(m))) if m.size else 0.0
-        if not (big > 0 and np.isfinite(big)):
-            vals = [np.abs(v[np.isfinite(v)]) for _, lo, _, hi in sides for v in (lo, hi) if v is not None]
-            vals = [v for v in vals if v.size]
-            big = max((float(v.max()) for v in vals), default=0.0)
-        if not (big > 0 and np.isfinite(big)):
-            return 1.0
-        return float(2.0 ** np.round(np.log2(big)))
-
-    def feasible_point(self, u: np.ndarray, e: np.ndarray, rtol: float = 1e-9) -> str | None:
-        r"""Which of two candidate inputs meets every constraint of the programme at ``(u_k, e_k)``, if any.
-
-        ``"the previous input"`` (:math:`\Delta u = 0`, so :math:`z = 0`: the dynamics of the increment are
-        homogeneous) or ``"u = 0"`` (:math:`\Delta u = -u_k`, the states of the sparse formulation from
-        :math:`A_{eq} z = 0`); None when neither does. A constraint counts as met within ``rtol`` times the
-        size of its sides. Used to refuse a solver's claim of infeasibility that a point disproves.
-        """
-        qp = self.qp
-        n_in = qp.n_input
-        cands = [("the previous input", np.zeros(qp.n))]
-        du = -np.asarray(u, dtype=float)
-        if qp.A_eq is None or not qp.A_eq.shape[0]:
-            cands.append(("u = 0", np.concatenate([du, np.zeros(qp.n - n_in)])))
-        else:
-            import scipy.sparse.linalg as spla
-
-            A_eq = sp.csc_matrix(qp.A_eq)
-            Au, Ax = A_eq[:, :n_in], A_eq[:, n_in:]
-            if Ax.shape[0] == Ax.shape[1]:
-                x = spla.spsolve(sp.csc_matrix(Ax), -(Au @ du))
-                cands.append(("u = 0", np.concatenate([du, np.atleast_1d(x)])))
-        for name, z in cands:
-            ok = np.all(np.isfinite(z))
-            for fam in qp.families:
-                if not ok:
-                    break
-                o = fam.offset(u, e)
-                v = fam.A @ z + o
-                size = np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(fam.lower), fam.lower, 0)),
-                                                  np.abs(np.where(np.isfinite(fam.upper), fam.upper, 0))))
-                tol = rtol * size
-                ok = bool(np.all(v >= fam.lower - tol) and np.all(v <= fam.upper + tol))
-            if ok:
-                return name
-        return None
-
-    def _checked_infeasibility(self, status: str, u: np.ndarray, e: np.ndarray) -> str:
-        """The message of a certified infeasibility; ``SolverFailure`` when a feasible point disproves it."""
-        point = self.feasible_point(u, e)
-        if point is not None:
-            raise SolverFailure(
-                f"{self.solver}: the {self.qp.formulation} programme was reported {status} (on data scaled by"
-                f" {self.scale_:.3g}), but {point} meets every constraint: the claim is a numerical failure,"
-                " not an infeasibility (rescale the weights or bounds, or try another solver)"
-            )
-        return self._infeasibility_message(status)
 
     def _multipliers(self, sigma: float = 1.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         out = {}

@@ -211,7 +211,7 @@ def test_constrained_optimum_against_osqp_on_an_independent_programme():
 
 def test_programme_is_built_once_and_is_dpp():
     N = 80
-    op = NormOptimal(Q=1.0, R=1e-3, bounds=(-1, 1)).design(lift(KB, N))
+    op = NormOptimal(Q=1.0, R=1e-3, bounds=(-1, 1), solver="CLARABEL").design(lift(KB, N))  # the cvxpy path
     prob = op._solver.problem
     assert prob.is_dpp()
     u, e = data(N, 1, 1)

@@ -17,9 +17,12 @@ plant. Unconstrained, the update is the linear law
 .. math:: u_{k+1} = u_k + (G^T Q G + R)^{-1} G^T Q\, e_k,
 
 computed by the banded KKT system (:class:`~workbench.convex.BandedKKT`, no dense matrix), or
-on request by a cached Cholesky factor of the dense :math:`G^T Q G + R`. With constraints the
-programme is posed once in cvxpy and re-solved by clarabel each trial
-(:class:`~workbench.convex.ConvexProgramme`).
+on request by a cached Cholesky factor of the dense :math:`G^T Q G + R`. With stage-wise constraints
+(input, rate and output bounds, linear rows coupling at most two consecutive samples) on the sparse
+state-space programme, PIQP solves it each trial, set up once and updated
+(:class:`~workbench.structured_qp.PIQPProgramme`, about 5x faster than cvxpy + clarabel here,
+``benchmarks/noilc.py``); any other constrained programme is posed once in cvxpy and re-solved by
+clarabel (:class:`~workbench.convex.ConvexProgramme`), the general path and the cross-check.
 """
 
 from __future__ import annotations
@@ -58,10 +61,11 @@ from ..exceptions import (
 )
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, unvec, vec
+from ..structured_qp import PIQPProgramme, notice, piqp_available
 from .base import LearningOperator
 from .registry import register
 
-__all__ = ["FORMULATIONS", "NormOptimal", "difference_matrix"]
+__all__ = ["FORMULATIONS", "NormOptimal", "difference_matrix", "stage_wise"]
 
 FORMULATIONS = ("auto", "dense", "sparse")
 
@@ -123,6 +127,24 @@ def difference_matrix(N: int, width: int) -> sp.csr_matrix:
     return sp.kron(D, sp.identity(width), format="csr")
 
 
+def stage_wise(fam: ConstraintFamily, nu: int) -> bool:
+    """True unless ``fam`` holds general ``inequalities`` rows of which one couples the inputs of samples more than
+    one apart (bounds on inputs, rates and outputs are stage-wise by construction). The inputs come first in the
+    decision vector, ``nu`` per sample."""
+    if fam.name != "linear inequalities":
+        return True
+    A = sp.csr_matrix(fam.A)
+    if A.nnz == 0:
+        return True
+    rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+    sample = A.indices // nu
+    first = np.full(A.shape[0], np.iinfo(np.int64).max)
+    last = np.full(A.shape[0], -1)
+    np.minimum.at(first, rows, sample)
+    np.maximum.at(last, rows, sample)
+    return bool(np.all(last - first <= 1))
+
+
 @register
 class NormOptimal(LearningOperator):
     r"""Norm-optimal ILC, :math:`\min \|e_{k+1}\|_Q^2 + \|u_{k+1}-u_k\|_R^2 (+ \|u_{k+1}\|_S^2)`.
@@ -143,7 +165,13 @@ class NormOptimal(LearningOperator):
     inequalities : (F, g), optional
         General linear inequalities :math:`F\, \mathrm{vec}(u_{k+1}) \le g` (dense or sparse ``F``).
     solver : str
-        cvxpy solver for the constrained programme (default clarabel).
+        The solver of the constrained programme. ``"auto"`` (the default): PIQP
+        (:class:`~workbench.structured_qp.PIQPProgramme`) for the sparse formulation with stage-wise
+        constraints (every family but general ``inequalities`` rows that couple more than two consecutive
+        samples) and no ``solver_options``; cvxpy + clarabel otherwise (``solver_options`` are then
+        clarabel's, the former default's), and when piqp is not installed (with a one-line notice).
+        ``"PIQP"`` forces PIQP (``solver_options`` are PIQP settings); any other name is a cvxpy solver
+        (``"CLARABEL"``, ``"OSQP"``, ...) on :class:`~workbench.convex.ConvexProgramme`.
     formulation : {"auto", "dense", "sparse"}
         ``"auto"`` is ``"sparse"``: the banded KKT solve without constraints, the sparse
         state-space programme with them, both faster than their dense counterparts at every trial
@@ -155,7 +183,10 @@ class NormOptimal(LearningOperator):
     formulation_ : str
         ``"dense"`` or ``"sparse"``.
     method_ : str
-        ``"cholesky"``, ``"banded"`` (no solver) or ``"cvxpy"``.
+        ``"cholesky"``, ``"banded"`` (no solver), ``"cvxpy"`` or ``"piqp"``.
+    backend_ : str
+        What solves each update: ``"PIQP"``, ``"cvxpy/<SOLVER>"`` (e.g. ``"cvxpy/CLARABEL"``), or the
+        ``method_`` of an unconstrained update.
     programme_ : QuadraticProgramme
     setup_time_ : float
     Attributes set by ``update``
@@ -169,7 +200,7 @@ class NormOptimal(LearningOperator):
 
     def __init__(self, Q: Weight = 1.0, R: Weight = 1e-4, S: Weight | None = None, bounds: BoundsLike = None,
                  rate_bounds: BoundsLike = None, output_bounds: BoundsLike = None,
-                 inequalities: tuple[np.ndarray | sp.spmatrix, np.ndarray] | None = None, solver: str = "CLARABEL",
+                 inequalities: tuple[np.ndarray | sp.spmatrix, np.ndarray] | None = None, solver: str = "auto",
                  formulation: Literal["auto", "dense", "sparse"] = "auto",
                  solver_options: Mapping[str, Any] | None = None, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         owner = type(self).__name__
@@ -186,7 +217,8 @@ class NormOptimal(LearningOperator):
             raise ArgumentTypeError(f"{owner}: inequalities must be a pair (F, g) for F vec(u) <= g; got"
                                     f" {type(inequalities).__name__}")
         if not isinstance(solver, str):
-            raise ArgumentTypeError(f"{owner}: solver must be a cvxpy solver name (a str); got {type(solver).__name__}")
+            raise ArgumentTypeError(f"{owner}: solver must be 'auto', 'PIQP' or a cvxpy solver name (a str); got"
+                                    f" {type(solver).__name__}")
         if not isinstance(formulation, str):
             raise ArgumentTypeError(f"{owner}: formulation must be one of {FORMULATIONS}; got {type(formulation).__name__}")
         if formulation not in FORMULATIONS:
@@ -229,15 +261,25 @@ class NormOptimal(LearningOperator):
         self._solver: ConvexProgramme | BandedKKT | None = None
         self._cho = None
         self._L0: np.ndarray | None = None
-        if not self.constrained and self.solver != "CLARABEL":  # unused without constraints, but never ignored
-            import cvxpy as cp
+        if not self.constrained and self.solver not in ("auto", "CLARABEL"):  # unused, but never ignored
+            if self.solver == "PIQP":
+                if not piqp_available():
+                    raise ChoiceError(f"{owner}: solver 'PIQP' needs the piqp package, which does not import")
+            else:
+                import cvxpy as cp
 
-            if self.solver.upper() not in cp.installed_solvers():
-                raise ChoiceError(f"{owner}: solver {self.solver!r} is not an installed cvxpy solver; installed:"
-                                  f" {', '.join(cp.installed_solvers())}")
+                if self.solver.upper() not in cp.installed_solvers():
+                    raise ChoiceError(f"{owner}: solver {self.solver!r} is not 'auto', 'PIQP' or an installed cvxpy"
+                                      f" solver; installed: {', '.join(cp.installed_solvers())}")
         if self.constrained:
-            self.method_ = "cvxpy"
-            self._solver = ConvexProgramme(qp, self.solver, dict(self.solver_options or {}))
+            backend = self._backend(qp, nu)
+            if backend == "PIQP":
+                self.method_ = "piqp"
+                self._solver = PIQPProgramme(qp, dict(self.solver_options or {}))
+            else:
+                self.method_ = "cvxpy"
+                self._solver = ConvexProgramme(qp, backend, dict(self.solver_options or {}))
+            self.backend_ = "PIQP" if backend == "PIQP" else f"cvxpy/{backend}"
         elif form == "dense":
             self.method_ = "cholesky"
             try:
@@ -247,7 +289,22 @@ class NormOptimal(LearningOperator):
         else:
             self.method_ = "banded"
             self._solver = BandedKKT(qp)
+        if not self.constrained:
+            self.backend_ = self.method_
         self.setup_time_ = time.perf_counter() - t0
+
+    def _backend(self, qp: QuadraticProgramme, nu: int) -> str:
+        """The solver of the constrained programme: ``"PIQP"`` or a cvxpy solver name (see ``solver``)."""
+        if self.solver == "PIQP" and not piqp_available():
+            raise ChoiceError(f"{type(self).__name__}.design: solver 'PIQP' needs the piqp package, which does not import")
+        if self.solver != "auto":
+            return self.solver
+        if self.solver_options is not None or qp.formulation != "sparse" or not all(stage_wise(f, nu) for f in qp.families):
+            return "CLARABEL"
+        if not piqp_available():
+            notice("NormOptimal: the constrained update", "piqp is not installed", "cvxpy + clarabel")
+            return "CLARABEL"
+        return "PIQP"
 
     def _families(self, owner: str, N: int, nu: int, ny: int, ref: np.ndarray | None):
         """The constraint families as a function of the output map ``Y`` and input map ``E_u``."""
