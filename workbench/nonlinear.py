@@ -25,6 +25,11 @@ at an operating point (:meth:`NonlinearPlant.linearise`, :meth:`NonlinearTrial.l
 whole trial, :math:`(A_t, B_t, C_t)`, the linear time-varying model that Gauss-Newton ILC re-linearises
 every trial (:meth:`NonlinearPlant.linearise_along`; Avrachenkov, 1998; Amann, Owens and Rogers, 1996).
 The two-link arm (:class:`~workbench.simulation.arm.TwoLinkArm`) is one instance.
+
+A trial of a continuous model under sampled state feedback can also run as compiled C
+(:class:`CompiledRK4Trial`): casadi's code generator writes the RK4 sub-step, a C loop runs the periods,
+and the states agree with casadi's evaluation of the unrolled step to round-off (the arm's trials use it
+when a C compiler is present; casadi's evaluation otherwise).
 """
 
 from __future__ import annotations
@@ -484,6 +489,7 @@ class NonlinearTrial:
         # x(i+1) = step(x(i), u(i)) + w(i), over the trial
         w = S.sym("w", self.nx)
         self._trial = ca.Function("step_w", [x, u, w], [xn + w]).mapaccum("trial", self.N + self.r - 1)
+        self._compiled: CompiledRK4Trial | None = None  # the same step compiled to C (set by :meth:`arm`)
 
     def _output_jacobian_at(self, xn: Any) -> Any:
         """:math:`\\partial h / \\partial x` evaluated at the symbolic ``xn``."""
@@ -498,7 +504,10 @@ class NonlinearTrial:
         step = arm.servo_step(float(T), np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float))
         nx = int(step.size1_in(0))
         C = np.hstack([np.eye(4), np.zeros((4, nx - 4))])
-        return cls(step, C, N, T, x0, name="arm")
+        trial = cls(step, C, N, T, x0, name="arm")
+        if hasattr(arm, "compiled_trial"):  # the same trial in C (round-off agreement), for simulate without w
+            trial._compiled = arm.compiled_trial(float(T), np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float))
+        return trial
 
     # ------------------------------------------------------------------ simulation
     def simulate(self, u: Any, w: Any = None) -> np.ndarray:
@@ -507,6 +516,8 @@ class NonlinearTrial:
         ``x(i+1)`` (or None)."""
         owner = f"NonlinearTrial{f' {self.name!r}' if self.name else ''}.simulate"
         u = as_trial_signal(owner, "u", u, self.N, self.nu)
+        if self._compiled is not None and w is None and self.r == 1:
+            return self._compiled(self.x0, u)
         M = self.N + self.r - 1
         W = np.zeros((M, self.nx))
         if w is not None:

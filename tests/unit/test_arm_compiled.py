@@ -128,6 +128,22 @@ def test_divergence_is_detected_on_the_compiled_path():
     assert fast.value.sample == ref.value.sample
 
 
+@needs_cc
+def test_nonlinear_trial_of_the_arm_simulates_in_c_like_casadi():
+    from workbench.nonlinear import NonlinearTrial
+
+    arm = perturbed_arm(12, 9.81)
+    T, N = 0.012, 40
+    Kp, Kv, U, x0 = command(arm, T, N, seed=12)
+    fast = NonlinearTrial.arm(arm, T, Kp, Kv, N, x0)
+    assert fast._compiled is not None
+    ref = NonlinearTrial(arm.servo_step(T, Kp, Kv), fast.C, N, T, x0)  # the same step, casadi's mapaccum
+    np.testing.assert_allclose(fast.simulate(U), ref.simulate(U), rtol=RTOL, atol=1e-14)
+    np.testing.assert_allclose(fast.response(U), ref.response(U), rtol=RTOL, atol=1e-14)
+    w = np.random.default_rng(12).normal(0.0, 1e-3, (N, 6))
+    np.testing.assert_array_equal(fast.simulate(U, w), ref.simulate(U, w))  # a disturbance: casadi's path
+
+
 # ---------------------------------------------------------------------- a model that is not the arm
 def pendulum(x, u):
     return ca.vertcat(x[1], -9.81 * ca.sin(x[0]) - 0.3 * x[1] + u[0])
