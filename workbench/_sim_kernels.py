@@ -214,8 +214,10 @@ def markov_reference(A, B, C, D, n: int) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- entry points
 def _c(a: np.ndarray) -> np.ndarray:
-    """C-contiguous float64 (one compiled signature per kernel)."""
-    return np.ascontiguousarray(a, dtype=np.float64)
+    """C-contiguous, writeable float64: one compiled signature per kernel (numba types a read-only array,
+    such as a plant's matrices, apart and would compile the kernel again for it)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
 
 
 def simulate(A, B, C, D, u, x0, w=None) -> tuple[np.ndarray, np.ndarray]:
@@ -228,12 +230,12 @@ def simulate(A, B, C, D, u, x0, w=None) -> tuple[np.ndarray, np.ndarray]:
     return _simulate_kernel(_c(A), _c(B), _c(C), _c(D), _c(u), _c(x0), ww, has_w)
 
 
-def trial_output(A, B, C, D, u, r: int, x0=None, w=None) -> np.ndarray:
+def trial_output(A, B, C, D, u, r: int, x0=None, w=None, what: str = "LiftedSystem.apply") -> np.ndarray:
     """``y(r), ..., y(N - 1 + r)`` for ``u`` ``(N, nu)`` from ``x0`` (zero if ``None``), with ``w``
     ``(N, nx)`` or ``None``, the input and disturbance zero past the trial: the lifted ``G u + d + G_w w``."""
     N, nx = u.shape[0], A.shape[0]
     x = np.zeros(nx) if x0 is None else x0
-    if not use_compiled(N + r, "LiftedSystem.apply"):
+    if not use_compiled(N + r, what):
         u_ext = np.vstack([u, np.zeros((r, u.shape[1]))])
         w_ext = None if w is None else np.vstack([w, np.zeros((r, nx))])
         return simulate_reference(A, B, C, D, u_ext, x, w_ext)[1][r:]

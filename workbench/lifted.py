@@ -151,11 +151,12 @@ class LiftedSystem:
     def G(self) -> np.ndarray:
         """The ``(N ny, N nu)`` lifted plant matrix (built on first use, then cached).
 
-        Building it holds about ``2 * 8 (N ny)(N nu)`` bytes; beyond the memory budget
-        (``workbench.set_memory_budget``) it raises ``MemoryBudgetError`` before allocating.
+        Before allocating, ``2 * 8 (N ny)(N nu)`` bytes are checked against the memory budget
+        (``workbench.set_memory_budget``; ``MemoryBudgetError`` beyond it): the rule of the former
+        gather, which held a block array as large as ``G``; :func:`block_toeplitz` now holds ``G`` and
+        O(N) more.
         """
         if "G" not in self._cache:
-            # the budget rule counts twice G (tests/unit/test_limits.py); the build holds G and O(N) more
             check_dense("LiftedSystem.G", f"the dense ({self.N * self.ny}, {self.N * self.nu}) lifted plant",
                         2 * dense_bytes(self.N * self.ny, self.N * self.nu), _STRUCTURED_HINT)
             h = self.plant.markov(self.N + self.r)
@@ -185,7 +186,8 @@ class LiftedSystem:
         r"""Free response :math:`C A^{i+r} x_0` over the trial, a lifted vector of length ``N ny``."""
         if "d" not in self._cache:
             p = self.plant
-            y = _sim_kernels.trial_output(p.A, p.B, p.C, p.D, np.zeros((self.N, p.nu)), self.r, x0=self.x0)
+            y = _sim_kernels.trial_output(p.A, p.B, p.C, p.D, np.zeros((self.N, p.nu)), self.r, x0=self.x0,
+                                          what="LiftedSystem.response")
             self._cache["d"] = vec(y)
         return self._cache["d"]
 
@@ -242,7 +244,7 @@ class LiftedSystem:
             if w is not None:
                 y = y + self.G_disturbance @ vec(w)
             return unvec(y, self.ny)
-        return _sim_kernels.trial_output(p.A, p.B, p.C, p.D, u, self.r, x0=self.x0, w=w)
+        return _sim_kernels.trial_output(p.A, p.B, p.C, p.D, u, self.r, x0=self.x0, w=w, what="LiftedSystem.response")
 
 
 def lift(plant: PlantLike, N: int, x0=None, *, max_samples: int | None = None) -> LiftedSystem:

@@ -242,3 +242,19 @@ def test_block_toeplitz_refuses_bad_input():
         wl.block_toeplitz(h, 3, -1)
     with pytest.raises(ArgumentError, match="first"):
         wl.block_toeplitz(h, 3, 1, first=-1)
+
+
+def test_read_only_inputs_share_the_compiled_signature(monkeypatch):
+    """A plant's matrices are read-only and a caller's signal may be: the kernels see writeable copies,
+    so numba compiles (and caches) one signature per kernel, not one per combination of flags."""
+    if not _jit.available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(_sim_kernels, "COMPILED_MIN_SAMPLES", 0)
+    p = random_plant("mimo", 12)
+    u = np.random.default_rng(12).standard_normal((50, 2))
+    frozen = u.copy()
+    frozen.setflags(write=False)
+    a, b = p.simulate(u), p.simulate(frozen)
+    np.testing.assert_array_equal(a.y, b.y)
+    assert len(_sim_kernels._simulate_kernel.compile().signatures) == 1
+    assert not frozen.flags.writeable  # the caller's array is left as it was
