@@ -2,7 +2,12 @@
 sparse state space) with input bounds active on part of the trial, clarabel called directly on
 cvxpy's matrices, and the unconstrained fast paths (Cholesky, banded KKT).
 
-Run by hand: ``.venv/bin/python benchmarks/noilc.py [--quick] [--long]``. Prints a table of
+Issue 14's rows (:func:`ratios`, collected by ``benchmarks/limits.py``): the constrained trial (input and rate
+bounds) through ``NormOptimal.update`` (PIQP, :class:`~workbench.structured_qp.PIQPProgramme`) against PIQP called
+directly on the same matrices, first trial against later ones, peak memory against PIQP's, and against clarabel
+called directly with ``update`` (for information).
+
+Run by hand: ``.venv/bin/python benchmarks/noilc.py [--quick] [--long] [--ratios]``. Prints a table of
 medians over re-solves (trials 2..k); "first" is the first update (cvxpy compiles the programme
 then). "outside" is the share of a re-solve's wall time spent outside the solver (parameter
 stuffing, solution recovery, the status check). The plant is 1/(s+1)^3 sampled at 10 ms
@@ -13,14 +18,24 @@ stuffing, solution recovery, the status check). The plant is 1/(s+1)^3 sampled a
 from __future__ import annotations
 
 import argparse
+import gc
+import json
+import os
 import statistics
+import subprocess
+import sys
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 import workbench as wb
 
 PLANT = wb.Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(0.01)
+#: the constrained trial of issue 14's rows: input and rate bounds, both active on part of the trial
+CONSTRAINED = dict(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), rate_bounds=(-0.05, 0.05))
+#: trials per size in the rows (the first, then the later ones whose median is taken)
+TRIALS = 6
 
 
 def reference(N: int) -> np.ndarray:
@@ -53,7 +68,8 @@ def direct_clarabel(N: int, repeats: int = 3) -> float:
     """Clarabel on the matrices cvxpy hands it (same programme), median solve time."""
     import clarabel
 
-    op = wb.NormOptimal(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), formulation="sparse").design(wb.lift(PLANT, N))
+    op = wb.NormOptimal(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), formulation="sparse", solver="CLARABEL").design(
+        wb.lift(PLANT, N))
     lifted = op.lifted_
     u = np.zeros((N, 1))
     e = reference(N) - lifted.response(u)
@@ -75,11 +91,183 @@ def direct_clarabel(N: int, repeats: int = 3) -> float:
     return statistics.median(times)
 
 
+# ---------------------------------------------------------------------------- issue 14's rows
+def trial_data(N: int, trials: int = TRIALS):
+    """Our constrained trials from u = 0: the operator, the wall time of each update and the (u, e) of each."""
+    lifted = wb.lift(PLANT, N)
+    op = wb.NormOptimal(**CONSTRAINED).design(lifted)
+    ref = reference(N)
+    u = np.zeros((N, 1))
+    walls, data = [], []
+    for _ in range(trials):
+        e = ref - lifted.response(u)
+        data.append((wb.vec(u), wb.vec(e)))
+        t0 = time.perf_counter()
+        u = op.update(u, e)
+        walls.append(time.perf_counter() - t0)
+    return op, walls, data
+
+
+def piqp_matrices(op: wb.NormOptimal, data):
+    """PIQP's data for the same programme, built outside any timing: P (upper triangle), the dynamics, the rate
+    rows as G, the input bounds as x_l, x_u, and each trial's vectors (unscaled)."""
+    qp = op.programme_
+    rate = next(f for f in qp.families if f.name == "rate bounds")
+    box = next(f for f in qp.families if f.name == "input bounds")
+    mats = dict(P=sp.csc_matrix(sp.triu(qp.P)), A=sp.csc_matrix(qp.A_eq), b=np.zeros(qp.A_eq.shape[0]),
+                G=sp.csc_matrix(rate.A))
+    vecs = []
+    for u, e in data:
+        x_l, x_u = np.full(qp.n, -np.inf), np.full(qp.n, np.inf)
+        x_l[: qp.n_input], x_u[: qp.n_input] = box.lower - u, box.upper - u
+        o = rate.offset(u, e)
+        vecs.append(dict(c=qp.linear(u, e), h_l=rate.lower - o, h_u=rate.upper - o, x_l=x_l, x_u=x_u))
+    return mats, vecs
+
+
+def direct_piqp(mats, vecs):
+    """PIQP's sparse interface by hand: setup and solve on the first trial, update and solve on the later ones
+    (default settings, as ours: eps_abs 1e-8, eps_rel 1e-9, duality gap 1e-8 abs / 1e-9 rel)."""
+    import piqp
+
+    times, objs = [], []
+    solver = piqp.SparseSolver()
+    for k, v in enumerate(vecs):
+        t0 = time.perf_counter()
+        if k == 0:
+            solver.setup(mats["P"], v["c"], mats["A"], mats["b"], mats["G"], v["h_l"], v["h_u"], v["x_l"], v["x_u"])
+        else:
+            solver.update(c=v["c"], h_l=v["h_l"], h_u=v["h_u"], x_l=v["x_l"], x_u=v["x_u"])
+        status = solver.solve()
+        times.append(time.perf_counter() - t0)
+        assert status.name == "PIQP_SOLVED", status
+        objs.append(solver.result.info.primal_obj)
+    return times, objs
+
+
+def direct_clarabel_update(mats, vecs):
+    """Clarabel by hand on the same programme: the constraints as one zero cone (dynamics) and one nonnegative
+    cone (finite sides of the rate rows and the input bounds), set up once, ``update(q=, b=)`` per trial."""
+    import clarabel
+
+    P = sp.csc_matrix(mats["P"])
+    n = P.shape[0]
+    G = mats["G"]
+    v0 = vecs[0]
+    box = np.flatnonzero(np.isfinite(v0["x_u"]))
+    E = sp.identity(n, format="csr")[box]
+    A = sp.csc_matrix(sp.vstack([mats["A"], G, -G, E, -E]))
+
+    def b_of(v):
+        return np.concatenate([mats["b"], v["h_u"], -v["h_l"], v["x_u"][box], -v["x_l"][box]])
+
+    cones = [clarabel.ZeroConeT(mats["A"].shape[0]), clarabel.NonnegativeConeT(A.shape[0] - mats["A"].shape[0])]
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.presolve_enable = False  # an update keeps the problem's shape
+    times = []
+    solver = None
+    for k, v in enumerate(vecs):
+        t0 = time.perf_counter()
+        if k == 0:
+            solver = clarabel.DefaultSolver(P, v["c"], A, b_of(v), cones, settings)
+        else:
+            solver.update(q=v["c"], b=b_of(v))
+        sol = solver.solve()
+        times.append(time.perf_counter() - t0)
+        assert str(sol.status) == "Solved", sol.status
+    return times
+
+
+def _rss_child(side: str, N: int) -> None:
+    """In a fresh process (``noilc.py --rss SIDE N``): the lifted data and the programme built (the baseline),
+    then one side's trials; the peak resident set above the baseline (Linux: VmHWM reset by
+    /proc/self/clear_refs, read from /proc/self/status)."""
+    op, _, data = trial_data(N, 1)  # builds everything the baseline holds, and one (u, e)
+    lifted = op.lifted_
+    mats, vecs = piqp_matrices(op, data) if side == "piqp" else (None, None)
+    op = wb.NormOptimal(**CONSTRAINED).design(lifted) if side == "ours" else None
+    u, e = data[0]
+    gc.collect()
+
+    def status(key):
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith(key)) * 1024
+
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+    base = status("VmRSS:")
+    if side == "ours":
+        for _ in range(3):
+            op.update(u.reshape(-1, 1), e.reshape(-1, 1))
+    else:
+        direct_piqp(mats, vecs * 3)
+    print(json.dumps([status("VmHWM:") - base, base]))
+
+
+def peak_memory(side: str, N: int) -> tuple[float, float]:
+    """``(peak above baseline, baseline)`` in bytes of three trials of ``side`` ("ours" or "piqp"), each in a
+    child process of its own."""
+    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--rss", side, str(N)], capture_output=True,
+                         text=True, timeout=600, check=True)
+    peak, base = json.loads(out.stdout.strip().splitlines()[-1])
+    return float(peak), float(base)
+
+
+def ratios(quick: bool = False) -> list[dict]:
+    """Issue 14's rows for the constrained trial, N = 1e3, 1e4 (and 1e5 unless ``quick``)."""
+    rows = []
+    for N in (1000, 10000) + (() if quick else (100000,)):
+        op, walls, data = trial_data(N)
+        mats, vecs = piqp_matrices(op, data)
+        t_piqp, objs = direct_piqp(mats, vecs)
+        t_clar = direct_clarabel_update(mats, vecs)
+        ours, first = statistics.median(walls[1:]), walls[0]
+        p_later, c_later = statistics.median(t_piqp[1:]), statistics.median(t_clar[1:])
+        obj = op.solution_.certificate.objective
+        piqp_obj = objs[-1] + op.programme_.constant(*data[-1])
+        acc = (f"PIQP defaults both sides (eps_abs 1e-8, eps_rel 1e-9); objective ours {obj:.10g}, direct"
+               f" {piqp_obj:.10g}; our certificate {op.certificate_.max_residual:.1e}")
+        n = f"N={N:.0e}".replace("+0", "")
+        rows.append(dict(target=f"constrained trial ours/PIQP direct {n}", measured=ours / p_later, limit=1.3,
+                         unit="x", detail=f"ours {ours:.4g} s ({op.backend_}), PIQP direct update+solve"
+                                          f" {p_later:.4g} s; medians of trials 2..{TRIALS}; {acc}"))
+        rows.append(dict(target=f"constrained first/later trial {n}", measured=first / ours, limit=1.5, unit="x",
+                         detail=f"first {first:.4g} s (PIQP setup included), later {ours:.4g} s (median)"))
+        rows.append(dict(target=f"constrained trial ours/clarabel direct {n}", measured=ours / c_later,
+                         limit=float("nan"), unit="x",
+                         detail=f"ours {ours:.4g} s, clarabel direct update+solve {c_later:.4g} s (defaults)"))
+        if N >= 10000:
+            (m_ours, b_ours), (m_piqp, b_piqp) = peak_memory("ours", N), peak_memory("piqp", N)
+            rows.append(dict(target=f"constrained trial peak memory ours/PIQP {n}", measured=m_ours / m_piqp,
+                             limit=1.3, unit="x",
+                             detail=f"peak RSS above baseline, 3 trials in a spawned child per side: ours"
+                                    f" {m_ours / 2**20:.1f} MiB, PIQP direct {m_piqp / 2**20:.1f} MiB (baselines"
+                                    f" {b_ours / 2**20:.0f} / {b_piqp / 2**20:.0f} MiB after imports, lift and"
+                                    " the programme's matrices; VmHWM reset by /proc/self/clear_refs)"))
+    return rows
+
+
+def print_ratios(quick: bool) -> None:
+    rows = ratios(quick)
+    print(f"{'target':<50} {'measured':>9} {'limit':>6}  detail")
+    for r in rows:
+        print(f"{r['target']:<50} {r['measured']:9.3g} {r['limit']:6.3g}  {r['detail']}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes only")
     ap.add_argument("--long", action="store_true", help="also N = 100,000 through cvxpy")
+    ap.add_argument("--ratios", action="store_true", help="only issue 14's rows (ratios to PIQP and clarabel)")
+    ap.add_argument("--rss", nargs=2, metavar=("SIDE", "N"), help=argparse.SUPPRESS)  # peak_memory's child
     args = ap.parse_args()
+    if args.rss:
+        _rss_child(args.rss[0], int(args.rss[1]))
+        return
+    if args.ratios:
+        print_ratios(args.quick)
+        return
     trials = 4 if args.quick else 6
 
     print("Constrained NOILC (input bounds |u| <= 1.5 active), cvxpy + clarabel")
@@ -92,17 +280,20 @@ def main() -> None:
     if args.long:
         sizes += [("sparse", 100000)]
     for form, N in sizes:
-        op = wb.NormOptimal(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), formulation=form)
+        op = wb.NormOptimal(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), formulation=form, solver="CLARABEL")
         setup, first, med, outside, cert, active = run(op, N, 3 if form == "dense" and N >= 1000 else trials)
         print(f"{form:>11} {N:>7} {setup:8.3f} {first:8.3f} {med:10.4f} {outside:8.1%} {cert:9.1e}"
               f" {active.get('input bounds', 0):>7}")
 
     N = 5000
     t_direct = direct_clarabel(N)
-    op = wb.NormOptimal(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), formulation="sparse")
+    op = wb.NormOptimal(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), formulation="sparse", solver="CLARABEL")
     _, _, med, _, _, _ = run(op, N, trials)
     print(f"\nclarabel directly on cvxpy's matrices, N = {N}: {t_direct:.4f} s per solve"
           f" (through cvxpy {med:.4f} s; ratio {med / t_direct:.2f})")
+
+    print("\nIssue 14: the constrained trial (input + rate bounds) against PIQP and clarabel called directly")
+    print_ratios(args.quick)
 
     print("\nUnconstrained NOILC (no solver): cached Cholesky factor vs banded KKT (LAPACK gbtrf/gbtrs)")
     print(f"{'method':>9} {'N':>7} {'setup s':>8} {'per trial s':>11} {'max cert':>9}")

@@ -585,6 +585,17 @@ class Solution:
         return self.qp.objective(self.z, self.u, self.e)
 
 
+class STATUS:
+    """cvxpy's status names (``cvxpy.settings``, checked in ``tests/optimality/test_structured_qp.py``), the
+    vocabulary of every solve's status here."""
+
+    OPTIMAL = "optimal"
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    INFEASIBLE = "infeasible"
+    INFEASIBLE_INACCURATE = "infeasible_inaccurate"
+    INFEASIBLE_OR_UNBOUNDED = "infeasible_or_unbounded"
+
+
 _STATUS_HINTS = {
     "user_limit": ": its iteration or time limit was reached (raise solver_options max_iter / time_limit)",
     "unbounded": ": the objective is unbounded below (a weight that is not positive semidefinite?)",
@@ -604,8 +615,7 @@ def check_status(owner: str, status: str | None, solver: str, what: str = "progr
     anything else, ``user_limit`` and the unbounded statuses included (solution present or not), raises
     :class:`~workbench.exceptions.SolverFailure` naming the status.
     """
-    import cvxpy.settings as cps
-
+    cps = STATUS  # cvxpy's status names, without importing cvxpy (PIQP's path does not need it)
     if status == cps.OPTIMAL:
         return
     if status == cps.OPTIMAL_INACCURATE:

@@ -76,6 +76,15 @@ def test_piqp_sign_convention_is_the_workbench_one():
     np.testing.assert_allclose(r.z_bu, [0.0, 0.0], atol=1e-7)
 
 
+def test_status_names_are_cvxpys():
+    import cvxpy.settings as cps
+
+    from workbench.convex import STATUS
+
+    for name in ("OPTIMAL", "OPTIMAL_INACCURATE", "INFEASIBLE", "INFEASIBLE_INACCURATE", "INFEASIBLE_OR_UNBOUNDED"):
+        assert getattr(STATUS, name) == getattr(cps, name)
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_piqp_and_clarabel_reach_the_same_optimum(seed):
     op, lifted, ref, u, e = case(seed)
