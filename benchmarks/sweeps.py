@@ -70,14 +70,16 @@ def ratios(quick: bool) -> list[dict]:
         walls["one"].append(w1)
         walls["pool"].append(w2)
         same = same and r1 == r2 == r0
-    one, pool, free = (1e3 * statistics.median(walls[k]) / len(pts) for k in ("one", "pool", "unlimited"))
+    # the best run of each mode: on a machine shared with other work, the least disturbed one
+    one, pool, free = (1e3 * min(walls[k]) / len(pts) for k in ("one", "pool", "unlimited"))
     blas = os.environ.get("OPENBLAS_NUM_THREADS", "unset")
     return [{
         "target": f"sweep, one worker / 2-process pool, wall per point ({len(pts)} Kim-Bien points)",
         "measured": one / pool, "limit": 2.0, "unit": "x",
         "detail": (f"one worker {one:.3g} ms/point (one BLAS thread), pool {pool:.3g} ms/point, one worker without"
-                   f" the BLAS limit {free:.3g} ms/point; medians of {len(walls['one'])} run(s); {os.cpu_count()} cores,"
-                   f" OPENBLAS_NUM_THREADS {blas}; results identical: {same}"),
+                   f" the BLAS limit {free:.3g} ms/point; best of {len(walls['one'])} run(s), 1-min load"
+                   f" {os.getloadavg()[0]:.1f}; {os.cpu_count()} cores, OPENBLAS_NUM_THREADS {blas}; results identical:"
+                   f" {same}"),
     }]
 
 
