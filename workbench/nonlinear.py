@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import platform
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -603,6 +604,7 @@ class NonlinearTrial:
 COMPILE_FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 _LIBRARIES: dict[str, Any] = {}  # content hash of the C source -> ctypes library, or the reason it failed
+_TEMPDIRS: list[Any] = []  # private build directories when the disk cache cannot be used
 _NOTICED: set[str] = set()
 
 _DRIVER = r"""
@@ -674,10 +676,10 @@ def cache_dir() -> Path | None:
     path = Path(base) / "ilc-workbench" / "compiled"
     try:
         path.mkdir(mode=0o700, parents=True, exist_ok=True)
-        st = path.stat()
+        infos = (path.stat(), path.parent.stat())  # the parent too: its owner could swap the directory
     except OSError:
         return None
-    if hasattr(os, "getuid") and (st.st_uid != os.getuid() or st.st_mode & 0o022):
+    if hasattr(os, "getuid") and any(st.st_uid != os.getuid() or st.st_mode & 0o022 for st in infos):
         return None
     return path
 
@@ -695,7 +697,8 @@ def _library(source: str, stem: str) -> Any:
     import tempfile
 
     cc = c_compiler()
-    digest = hashlib.sha256("\0".join([source, str(cc), *COMPILE_FLAGS, ca.__version__]).encode()).hexdigest()[:20]
+    key = [source, str(cc), *COMPILE_FLAGS, ca.__version__, sys.platform, platform.machine()]
+    digest = hashlib.sha256("\0".join(key).encode()).hexdigest()[:20]
     if digest in _LIBRARIES:
         return _LIBRARIES[digest]
     where = cache_dir()
@@ -711,11 +714,12 @@ def _library(source: str, stem: str) -> Any:
         except OSError:
             lib = None  # a stale or foreign file: build it again
     if lib is None:
-        fd, c_name = tempfile.mkstemp(suffix=".c", prefix=f"{stem}-", dir=where)
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        so_tmp = c_name[:-2] + ".so"
+        c_name = so_tmp = ""
         try:
+            fd, c_name = tempfile.mkstemp(suffix=".c", prefix=f"{stem}-", dir=where)
+            with os.fdopen(fd, "w") as fh:
+                fh.write(source)
+            so_tmp = c_name[:-2] + ".so"
             subprocess.run([str(cc), *COMPILE_FLAGS, c_name, "-o", so_tmp, "-lm"], check=True, capture_output=True,
                            text=True, timeout=300)
             os.replace(so_tmp, lib_path)
@@ -726,15 +730,13 @@ def _library(source: str, stem: str) -> Any:
             return _LIBRARIES[digest]
         finally:
             for leftover in (c_name, so_tmp):
-                with contextlib.suppress(OSError):
-                    os.remove(leftover)
+                if leftover:
+                    with contextlib.suppress(OSError):
+                        os.remove(leftover)
     _LIBRARIES[digest] = lib
     if tmp is not None:  # the library stays mapped; the directory goes with the process
         _TEMPDIRS.append(tmp)
     return lib
-
-
-_TEMPDIRS: list[Any] = []
 
 
 class CompiledRK4Trial:

@@ -238,6 +238,8 @@ def test_a_cache_others_can_write_is_not_used(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "mine"))
     mine = nl.cache_dir()
     assert mine is not None and stat.S_IMODE(mine.stat().st_mode) == 0o700
+    os.chmod(mine.parent, 0o777)  # whoever can write the parent can swap the directory
+    assert nl.cache_dir() is None
 
 
 # ---------------------------------------------------------------------- sweep with one worker (issue 14)
