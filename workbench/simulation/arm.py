@@ -32,6 +32,12 @@ joint runs Suzuki's sampled servo of Fig. 3: the voltage held over a period is
 :math:`U = K_P q_d + K_V \dot q_d + v_{\text{learned}}` (eq. (18)). Dividing the joint equation by
 :math:`N^2` gives the single-joint model of :mod:`workbench.servo` with
 :math:`J = M_{jj}(q)/N^2 + J_m` (:meth:`TwoLinkArm.reflected_inertia`).
+
+A trial (:meth:`TwoLinkArm.simulate_trial`) integrates the servoed arm by classical RK4 with the voltage held
+over each period. With a C compiler it runs as C (:meth:`TwoLinkArm.compiled_trial`: casadi generates the
+sub-step, a C loop the periods; about ten times faster than casadi's virtual machine and as fast as a
+hand-written C loop, ``benchmarks/arm.py``), otherwise through casadi's ``mapaccum``
+(:meth:`TwoLinkArm.trial_function`); the two agree to round-off.
 """
 
 from __future__ import annotations
