@@ -217,6 +217,8 @@ class QuadraticProgramme:
     eq_time: np.ndarray | None = field(default=None, repr=False)
     #: rows of ``M`` where the target ``m`` can be nonzero (None: all); the others have ``m = 0`` for every trial
     target_rows: np.ndarray | None = field(default=None, repr=False)
+    #: ``shift(u, e)``: a point :math:`z_0` with :math:`P z_0 + q = 0` (a minimiser without the equalities), or None
+    shift: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     _cache: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -354,11 +356,62 @@ def lifted_programme(
             m.append(-(Sh @ u))
         return np.concatenate(m)
 
+    shift = None
+    if formulation == "sparse":
+        shift = _stage_shift(block_sqrt(Q), block_sqrt(R), None if S is None else block_sqrt(S), plant.C, plant.D,
+                             r, N * nu, n, xcol)
     return QuadraticProgramme(
         formulation=formulation, M=M, target=target, n_input=N * nu, output_map=Y, A_eq=A_eq,
         families=tuple(families(Y, Eu)), z_time=z_time, eq_time=eq_time,
         target_rows=np.concatenate([np.arange(N * ny)] + ([] if Sh is None else [N * ny + N * nu + np.arange(N * nu)])),
+        shift=shift,
     )
+
+
+def _stage_shift(Qh: np.ndarray, Rh: np.ndarray, Sh: np.ndarray | None, C: np.ndarray, D: np.ndarray, r: int,
+                 n_input: int, n: int, xcol: Callable) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    r"""The map :math:`(u_k, e_k) \mapsto z_0` to a minimiser of :math:`\|M z - m\|^2` without the dynamics
+    (so :math:`P z_0 + q = 0`) of the sparse formulation.
+
+    Without :math:`A_{eq}` the least squares separate by output sample :math:`i`: the rows
+    :math:`Q_i^{1/2}(C \Delta x(i + r) + D \Delta u(i))`, :math:`R_i^{1/2} \Delta u(i)`, :math:`S_i^{1/2} \Delta u(i)`
+    with targets :math:`Q_i^{1/2} e_i, 0, -S_i^{1/2} u_i` involve only :math:`v_i = (\Delta u(i), \Delta x(i + r))`,
+    and :math:`v_i = B_i^+ t_i` (Moore-Penrose, the minimum-norm least-squares solution, whose gradient is zero
+    even where :math:`B_i` is rank deficient). States of no output sample (times ``1..r-1``) stay 0.
+    """
+    N, ny, _ = Qh.shape
+    nu, nx = Rh.shape[1], C.shape[1]
+    blocks = [Qh, Rh] + ([] if Sh is None else [Sh])
+    same = all(b.strides[0] == 0 for b in blocks) and r >= 1  # one block for every sample
+    m = 1 if same else N
+    rows = ny + nu + (0 if Sh is None else nu)
+    Bm = np.zeros((m, rows, nu + nx))
+    Bm[:, :ny, :nu] = Qh[:m] @ D
+    Bm[:, :ny, nu:] = Qh[:m] @ C
+    Bm[:, ny:ny + nu, :nu] = Rh[:m]
+    if Sh is not None:
+        Bm[:, ny + nu:, :nu] = Sh[:m]
+    if r == 0:
+        Bm[0, :, nu:] = 0.0  # output 0 is at time 0, where dx(0) = 0 is no variable
+    K = np.linalg.pinv(Bm)
+    KQ = K[:, :, :ny] @ Qh[:m]  # v_i = KQ_i e_i + KS_i u_i
+    KS = None if Sh is None else -(K[:, :, ny + nu:] @ Sh[:m])
+    i = np.arange(N)
+    has_x = i + r >= 1
+    xpos = (xcol(i[has_x] + r)[:, None] + np.arange(nx)).ravel()
+
+    def shift(u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        E = e.reshape(N, ny)
+        v = np.einsum("nij,nj->ni", KQ, E) if not same else E @ KQ[0].T
+        if KS is not None:
+            U = u.reshape(N, nu)
+            v = v + (np.einsum("nij,nj->ni", KS, U) if not same else U @ KS[0].T)
+        z0 = np.zeros(n)
+        z0[:n_input] = v[:, :nu].ravel()
+        z0[xpos] = v[has_x, nu:].ravel()
+        return z0
+
+    return shift
 
 
 # ---------------------------------------------------------------------------- certificates
@@ -730,25 +783,36 @@ class ConvexProgramme(ProgrammeChecks):
         # the solver's variable is z / sigma, sigma the scale of each solve's data (see solve); clarabel
         # equilibrates the rows and columns of the matrices itself
         z = cp.Variable(qp.n, name="z")
-        # ||M z - m||^2 with a residual variable only where the target m can be nonzero (the Q and S rows;
-        # the R rows have m = 0 and enter as the fixed quadratic z' M_R^T M_R z). A parameter in the
-        # objective instead (q'z, or inside the square) makes cvxpy 1.9's coefficient extractor form a
-        # dense (n x n_params) matrix: 24 GB at N = 1e4. Here the parameter stays in an equality.
-        rows = np.arange(qp.M.shape[0]) if qp.target_rows is None else np.asarray(qp.target_rows)
-        rest = np.setdiff1d(np.arange(qp.M.shape[0]), rows)
-        self._target_rows = rows
-        w = cp.Variable(rows.size, name="residual")
-        self._m = cp.Parameter(rows.size, name="m")
-        objective = cp.sum_squares(w)
-        if rest.size:
-            M_rest = qp.M[rest]
-            P_rest = sp.csc_matrix(M_rest.T @ M_rest) if sp.issparse(M_rest) else M_rest.T @ M_rest
-            objective = objective + cp.quad_form(z, cp.psd_wrap(P_rest))
-        cons = [qp.M[rows] @ z - w == self._m]
-        self._eq = None
-        if qp.A_eq is not None and qp.A_eq.shape[0]:
-            self._eq = qp.A_eq @ z == 0
-            cons.append(self._eq)
+        has_eq = qp.A_eq is not None and qp.A_eq.shape[0] > 0
+        self._eq = self._b = self._m = None
+        self.shifted = qp.shift is not None and has_eq
+        if self.shifted:
+            # z = z_hat + z_0(theta) with P z_0 + q = 0 (QuadraticProgramme.shift): the objective is the fixed
+            # 1/2 z_hat' P z_hat, the trial's data enter the equalities A_eq z_hat = -A_eq z_0 and the bounds'
+            # sides only; no residual variables (N nu + T nx variables and T nx equalities)
+            objective = 0.5 * cp.quad_form(z, cp.psd_wrap(qp.P))
+            self._b = cp.Parameter(qp.A_eq.shape[0], name="b")
+            self._eq = qp.A_eq @ z == self._b
+            cons = [self._eq]
+        else:
+            # ||M z - m||^2 with a residual variable only where the target m can be nonzero (the Q and S rows;
+            # the R rows have m = 0 and enter as the fixed quadratic z' M_R^T M_R z)
+            rows = np.arange(qp.M.shape[0]) if qp.target_rows is None else np.asarray(qp.target_rows)
+            rest = np.setdiff1d(np.arange(qp.M.shape[0]), rows)
+            self._target_rows = rows
+            w = cp.Variable(rows.size, name="residual")
+            self._m = cp.Parameter(rows.size, name="m")
+            objective = cp.sum_squares(w)
+            if rest.size:
+                M_rest = qp.M[rest]
+                P_rest = sp.csc_matrix(M_rest.T @ M_rest) if sp.issparse(M_rest) else M_rest.T @ M_rest
+                objective = objective + cp.quad_form(z, cp.psd_wrap(P_rest))
+            cons = [qp.M[rows] @ z - w == self._m]
+            if has_eq:
+                self._eq = qp.A_eq @ z == 0
+                cons.append(self._eq)
+        # (a parameter in the objective instead, q'z or inside the square, makes cvxpy 1.9's coefficient
+        # extractor form a dense (n x n_params) matrix: 24 GB at N = 1e4)
         self._rows: list[tuple[ConstraintFamily, np.ndarray, np.ndarray, object, object, object, object]] = []
         for fam in qp.families:
             lo_rows = np.flatnonzero(np.isfinite(fam.lower))
@@ -797,7 +861,17 @@ class ConvexProgramme(ProgrammeChecks):
                           hi_p, None if hi_p is None else fam.upper[hi_rows] - o[hi_rows]))
         sigma = self.scale_of(m, sides)
         self.scale_ = sigma
-        self._m.value = m[self._target_rows] / sigma
+        z0 = None
+        if self.shifted:
+            z0 = qp.shift(u, e)
+            self._b.value = -(qp.A_eq @ z0) / sigma
+            for k, ((fam, lo_rows, hi_rows, *_), (lo_p, lo_v, hi_p, hi_v)) in enumerate(zip(self._rows, sides,
+                                                                                             strict=True)):
+                Az0 = fam.A @ z0
+                sides[k] = (lo_p, None if lo_v is None else lo_v - Az0[lo_rows],
+                            hi_p, None if hi_v is None else hi_v - Az0[hi_rows])
+        else:
+            self._m.value = m[self._target_rows] / sigma
         for lo_p, lo_v, hi_p, hi_v in sides:
             if lo_p is not None:
                 lo_p.value = lo_v / sigma
@@ -812,6 +886,8 @@ class ConvexProgramme(ProgrammeChecks):
         check_status("ConvexProgramme.solve", status, self.solver, f"{qp.formulation} programme",
                      infeasible=lambda st: self._checked_infeasibility(st, u, e), stacklevel=4)
         z = sigma * np.asarray(self._z.value, dtype=float)
+        if z0 is not None:
+            z = z + z0
         nu = None if self._eq is None else sigma * np.asarray(self._eq.dual_value, dtype=float)
         wall = time.perf_counter() - t0
         if first:

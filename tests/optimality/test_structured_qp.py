@@ -141,23 +141,52 @@ def test_an_infeasible_set_raises_the_same_error_on_both(seed):
     assert msgs[1].startswith("PIQP:")
 
 
-@pytest.mark.parametrize("seed", [3, 4])
+@pytest.mark.parametrize("seed", [3, 4, 6])
 def test_trimmed_cvxpy_model_equals_the_full_and_the_dense_ones(seed):
+    """The shifted model (z = z_hat + z_0, P z_0 + q = 0: only z and the dynamics), the residual model on the
+    Q and S rows, the full residual model (every row of M) and the dense lifted formulation: one optimum."""
     op, lifted, ref, u, e = case(seed, N=40)
     qp = op.programme_
-    full = dataclasses.replace(qp, target_rows=None, _cache={})  # a residual variable on every row of M
-    trimmed = ConvexProgramme(qp, solver_options=TIGHT_CLARABEL)
-    full_prog = ConvexProgramme(full, solver_options=TIGHT_CLARABEL)
-    a, b = trimmed.solve(u, e), full_prog.solve(u, e)
-    assert trimmed.problem.size_metrics.num_scalar_variables < full_prog.problem.size_metrics.num_scalar_variables
+    assert np.abs(qp.P @ qp.shift(u, e) + qp.linear(u, e)).max() <= 1e-12 * np.abs(qp.linear(u, e)).max()
+    shifted = ConvexProgramme(qp, solver_options=TIGHT_CLARABEL)
+    residual = ConvexProgramme(dataclasses.replace(qp, shift=None, _cache={}), solver_options=TIGHT_CLARABEL)
+    full = ConvexProgramme(dataclasses.replace(qp, shift=None, target_rows=None, _cache={}),
+                           solver_options=TIGHT_CLARABEL)
+    size = {k: p.problem.size_metrics for k, p in (("shifted", shifted), ("residual", residual), ("full", full))}
+    assert shifted.shifted and size["shifted"].num_scalar_variables == qp.n
+    assert size["shifted"].num_scalar_eq_constr == qp.A_eq.shape[0]
+    assert size["shifted"].num_scalar_variables < size["residual"].num_scalar_variables \
+        < size["full"].num_scalar_variables
     kw = {k: getattr(op, k) for k in ("Q", "R", "S", "bounds", "rate_bounds", "output_bounds")}
     dense = NormOptimal(formulation="dense", solver="CLARABEL", **kw).design(lifted, ref)
-    c = ConvexProgramme(dense.programme_, solver_options=TIGHT_CLARABEL).solve(u, e)
-    for other in (b, c):
+    a = shifted.solve(u, e)
+    others = [residual.solve(u, e), full.solve(u, e),
+              ConvexProgramme(dense.programme_, solver_options=TIGHT_CLARABEL).solve(u, e)]
+    for other in others:
         assert abs(a.objective - other.objective) <= 1e-7 * abs(a.objective)
         np.testing.assert_allclose(qp.input_of(a.z), other.qp.input_of(other.z), rtol=0,
                                    atol=1e-5 * np.abs(qp.input_of(a.z)).max())
-    assert a.certificate.max_residual < 1e-6
+    assert a.certificate.max_residual < 1e-6 and others[0].certificate.max_residual < 1e-6
+
+
+@pytest.mark.parametrize("plant", [Plant.from_ss([[0.9]], [[1.0]], [[0.5]], [[0.3]], dt=0.01),
+                                   Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(0.01),
+                                   Plant.from_ss([[0.5, 0.1], [0.0, 0.7]], [[0.0], [1.0]], [[1.0, 0.0]], dt=0.01)],
+                         ids=["r0", "r1", "r2"])
+def test_shift_zeroes_the_gradient_for_every_relative_degree(plant):
+    """P z_0 + q = 0 with per-sample weights, an S weight, and relative degree 0, 1, 2."""
+    from workbench.convex import block_weights, lifted_programme
+
+    N = 25
+    rng = np.random.default_rng(8)
+    lifted = lift(plant, N)
+    Q = block_weights("t", "Q", rng.uniform(0.0, 2.0, N), N, 1, False)
+    R = block_weights("t", "R", rng.uniform(1e-3, 1e-1, N), N, 1, False)
+    S = block_weights("t", "S", 1e-2, N, 1, False)
+    qp = lifted_programme(lifted, Q, R, S, "sparse", lambda Y, E: [])
+    u, e = rng.standard_normal(N), rng.standard_normal(N)
+    q = qp.linear(u, e)
+    assert np.abs(qp.P @ qp.shift(u, e) + q).max() <= 1e-12 * np.abs(q).max()
 
 
 # ----------------------------------------------------------------------------- NormOptimal's choice
