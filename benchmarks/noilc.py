@@ -248,6 +248,80 @@ def ratios(quick: bool = False) -> list[dict]:
     return rows
 
 
+def hpipm_probe(N: int) -> None:
+    """HPIPM through casadi's ``conic`` interface on the same constrained trial (input and rate bounds), against
+    ours (PIQP); prints the build and solve times and the objectives. HPIPM needs the optimal-control form
+    (variables ``x0 u0 x1 u1 ... xN``, a stage's constraints on its own variables): the rate bounds become
+    stage constraints on an augmented state (the state and the previous input). Its residual tolerance on
+    complementarity is 1e-6 ("balance" mode): at 1e-8 it stopped at its iteration limit (casadi replaces the
+    free bounds by 1e8)."""
+    import casadi as ca
+
+    A, B, C = PLANT.A, PLANT.B, PLANT.C
+    nx, nu = A.shape[0], B.shape[1]
+    assert wb.lift(PLANT, N).r == 1
+    Qw, Rw = CONSTRAINED["Q"], CONSTRAINED["R"]
+    (ulo, uhi), (rlo, rhi) = CONSTRAINED["bounds"], CONSTRAINED["rate_bounds"]
+    u, e = np.zeros(N), reference(N)[:, 0]
+    na = nx + nu  # augmented state (x, previous input)
+    Aa = np.block([[A, np.zeros((nx, nu))], [np.zeros((nu, nx + nu))]])
+    Ba = np.vstack([B, np.eye(nu)])
+    nv = (N + 1) * na + N * nu
+
+    def xi(k):
+        return k * (na + nu)
+
+    H = sp.lil_matrix((nv, nv))
+    g = np.zeros(nv)
+    lbx, ubx = np.full(nv, -np.inf), np.full(nv, np.inf)
+    lbx[:na] = ubx[:na] = 0.0
+    for k in range(N + 1):
+        if k >= 1:
+            H[xi(k):xi(k) + nx, xi(k):xi(k) + nx] = 2 * Qw * C.T @ C
+            g[xi(k):xi(k) + nx] = -2 * Qw * C[0] * e[k - 1]
+        if k < N:
+            H[xi(k) + na, xi(k) + na] = 2 * Rw
+            lbx[xi(k) + na], ubx[xi(k) + na] = ulo - u[k], uhi - u[k]
+    Am = sp.lil_matrix((N * na + (N - 1) * nu, nv))
+    lba, uba, r = [], [], 0
+    for k in range(N):  # [gap_k, lincon_k]: Aa x_k + Ba u_k - x_(k+1) = 0, then u_k - p_k within the rate bounds
+        Am[r:r + na, xi(k):xi(k) + na] = Aa
+        Am[r:r + na, xi(k) + na:xi(k) + na + nu] = Ba
+        Am[r:r + na, xi(k + 1):xi(k + 1) + na] = -np.eye(na)
+        lba += [0.0] * na
+        uba += [0.0] * na
+        r += na
+        if k >= 1:
+            Am[r, xi(k) + na] = 1.0
+            Am[r, xi(k) + nx] = -1.0
+            lba.append(rlo - (u[k] - u[k - 1]))
+            uba.append(rhi - (u[k] - u[k - 1]))
+            r += 1
+    Hc, Ac = ca.DM(sp.csc_matrix(H)), ca.DM(sp.csc_matrix(Am))
+    opts = {"error_on_fail": False, "N": N, "nx": [na] * (N + 1), "nu": [nu] * N + [0], "ng": [0] + [nu] * (N - 1) + [0],
+            "hpipm": {"iter_max": 100, "mode": "balance", "res_g_max": 1e-8, "res_b_max": 1e-8, "res_d_max": 1e-8,
+                      "res_m_max": 1e-6}}
+    t0 = time.perf_counter()
+    solver = ca.conic("hpipm", "hpipm", {"h": Hc.sparsity(), "a": Ac.sparsity()}, opts)
+    build = time.perf_counter() - t0
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        sol = solver(h=Hc, g=g, a=Ac, lba=np.array(lba), uba=np.array(uba), lbx=lbx, ubx=ubx)
+        times.append(time.perf_counter() - t0)
+    stats = solver.stats()
+    op = wb.NormOptimal(**CONSTRAINED).design(wb.lift(PLANT, N))
+    ours = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        op.update(u[:, None], e[:, None])
+        ours.append(time.perf_counter() - t0)
+    print(f"N = {N}: HPIPM (casadi conic) build {build:.3g} s, solve {statistics.median(times):.4g} s"
+          f" ({stats['iter_count']} iterations, success {stats['success']}), objective"
+          f" {float(sol['cost']) + Qw * e @ e:.10g}; ours ({op.backend_}) {statistics.median(ours):.4g} s,"
+          f" objective {op.objective_:.10g}")
+
+
 def print_ratios(quick: bool) -> None:
     rows = ratios(quick)
     print(f"{'target':<50} {'measured':>9} {'limit':>6}  detail")
@@ -260,6 +334,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="small sizes only")
     ap.add_argument("--long", action="store_true", help="also N = 100,000 through cvxpy")
     ap.add_argument("--ratios", action="store_true", help="only issue 14's rows (ratios to PIQP and clarabel)")
+    ap.add_argument("--hpipm", type=int, metavar="N", help="only HPIPM (casadi conic) against ours at N")
     ap.add_argument("--rss", nargs=2, metavar=("SIDE", "N"), help=argparse.SUPPRESS)  # peak_memory's child
     args = ap.parse_args()
     if args.rss:
@@ -267,6 +342,9 @@ def main() -> None:
         return
     if args.ratios:
         print_ratios(args.quick)
+        return
+    if args.hpipm:
+        hpipm_probe(args.hpipm)
         return
     trials = 4 if args.quick else 6
 

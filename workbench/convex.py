@@ -22,6 +22,13 @@ Two formulations of the same optimum (:func:`lifted_programme`):
   :math:`\Delta x(t+1) = A \Delta x(t) + B \Delta u(t)` as sparse equality constraints, so the
   KKT system is banded in time and no ``N x N`` matrix is formed.
 
+In cvxpy the sparse programme is posed in :math:`\hat z = z - z_0(\theta)`, with :math:`z_0` a minimiser of
+the objective without the dynamics (:math:`P z_0 + q = 0`, found sample by sample:
+``QuadraticProgramme.shift``): the objective :math:`\tfrac12 \hat z^T P \hat z` is then fixed and the trial's
+data enter only the right-hand sides, :math:`A_{eq} \hat z = -A_{eq} z_0` and the shifted bounds, so no
+residual variables are needed (``N nu + T nx`` variables, ``T nx`` equalities). The stage-wise programmes
+also go to PIQP (:class:`~workbench.structured_qp.PIQPProgramme`), several times faster.
+
 Without inequality constraints the optimum solves one linear KKT system; :class:`BandedKKT`
 factors it once (LAPACK ``gbtrf`` on the time-ordered banded matrix) and solves it per trial in
 :math:`O(N n^2)`. :func:`kkt_certificate` checks any solution from its primal and dual values
