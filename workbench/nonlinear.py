@@ -472,25 +472,37 @@ class NonlinearTrial:
         check_shape(owner, "x0", self.x0, (self.nx,))
         self.t_output = self.dt * np.arange(self.r, self.N + self.r)
         xn = step(x, u)
-        # the state Jacobians, and those of the model whose output is linear (the state itself, or z = (x, y))
-        state_jac = ca.Function("step_jacobians", [x, u], [ca.jacobian(xn, x), ca.jacobian(xn, u)])
-        self._state_jacobians = state_jac.map(self.N)
         if matrix is not None:
             self.C = matrix
-            self._jacobians = self._state_jacobians
             self._nz = self.nx
         else:
-            Hx = self._output_jacobian_at(xn)  # dh/dx at x(i+1)
-            Ax, Bu = ca.jacobian(xn, x), ca.jacobian(xn, u)
-            Az = ca.vertcat(ca.horzcat(Ax, S.zeros(self.nx, self.ny)), ca.horzcat(ca.mtimes(Hx, Ax), S.zeros(self.ny, self.ny)))
-            Bz = ca.vertcat(Bu, ca.mtimes(Hx, Bu))
-            self._jacobians = ca.Function("extended_jacobians", [x, u], [Az, Bz]).map(self.N)
             self._nz = self.nx + self.ny
             self.C = np.hstack([np.zeros((self.ny, self.nx)), np.eye(self.ny)])
+        self._maps: dict[str, ca.Function] = {}  # the mapped Jacobian Functions, built on first use
         # x(i+1) = step(x(i), u(i)) + w(i), over the trial
         w = S.sym("w", self.nx)
         self._trial = ca.Function("step_w", [x, u, w], [xn + w]).mapaccum("trial", self.N + self.r - 1)
         self._compiled: CompiledRK4Trial | None = None  # the same step compiled to C (set by :meth:`arm`)
+
+    def _jacobian_map(self, which: str) -> ca.Function:
+        """The Jacobians mapped over the trial (built once, on first use): ``"state"`` those of the step,
+        ``"model"`` those of the model whose output is linear (the state itself, or ``z = (x, y)``)."""
+        if self._nz == self.nx:
+            which = "state"  # the same Functions
+        if which not in self._maps:
+            S = _symbols(self.step)
+            x, u = S.sym("x", self.nx), S.sym("u", self.nu)
+            xn = self.step(x, u)
+            Ax, Bu = ca.jacobian(xn, x), ca.jacobian(xn, u)
+            if which == "state":
+                self._maps[which] = ca.Function("step_jacobians", [x, u], [Ax, Bu]).map(self.N)
+            else:
+                Hx = self._output_jacobian_at(xn)  # dh/dx at x(i+1)
+                Az = ca.vertcat(ca.horzcat(Ax, S.zeros(self.nx, self.ny)),
+                                ca.horzcat(ca.mtimes(Hx, Ax), S.zeros(self.ny, self.ny)))
+                Bz = ca.vertcat(Bu, ca.mtimes(Hx, Bu))
+                self._maps[which] = ca.Function("extended_jacobians", [x, u], [Az, Bz]).map(self.N)
+        return self._maps[which]
 
     def _output_jacobian_at(self, xn: Any) -> Any:
         """:math:`\\partial h / \\partial x` evaluated at the symbolic ``xn``."""
@@ -541,14 +553,19 @@ class NonlinearTrial:
         return self.outputs(self.simulate(u, w))
 
     def state_jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r"""``(A_t, B_t)`` of the step, ``(N, nx, nx)`` and ``(N, nx, nu)``, along states ``X`` and inputs ``U``."""
-        return _jacobians(self._state_jacobians, self.N, self.nx, self.nu, X, U)
+        r"""``(A_t, B_t)`` of the step, ``(N, nx, nx)`` and ``(N, nx, nu)``, along states ``X`` and inputs ``U``
+        (compiled C for the arm when a compiler is present, :meth:`CompiledRK4Trial.jacobians`; casadi's otherwise)."""
+        if self._compiled is not None:
+            return self._compiled.jacobians(X, U)
+        return _jacobians(self._jacobian_map("state"), self.N, self.nx, self.nu, X, U)
 
     def jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(A_t, B_t)`` of the model whose output matrix is :attr:`C`, along states ``X`` ``(>= N, nx)`` and
         inputs ``U`` ``(N, nu)``: the step's (linear output), or those of the output-extended state ``z = (x, y)``
         (nonlinear output; ``(N, nx + ny, nx + ny)`` and ``(N, nx + ny, nu)``)."""
-        return _jacobians(self._jacobians, self.N, self._nz, self.nu, X, U)
+        if self._compiled is not None and self._nz == self.nx:
+            return self._compiled.jacobians(X, U)
+        return _jacobians(self._jacobian_map("model"), self.N, self._nz, self.nu, X, U)
 
     def linearised(self, u: Any = None, x: Any = None) -> Any:
         r"""The lifted LTI linearisation (a :class:`~workbench.lifted.LiftedSystem`) for designing linear laws.
@@ -633,6 +650,59 @@ int wb_trial(const casadi_real* x0, const casadi_real* V, const casadi_real* K, 
       for (k = 0; k < WB_NX; ++k) x[k] = xn[k];
     }}
     for (k = 0; k < WB_NX; ++k) X[i * WB_NX + k] = x[k];
+  }}
+  return 0;
+}}
+
+/* The Jacobians of the period map at each (x(i), v(i)), i < N, by the chain rule over the sub-steps:
+   P = dx/dx(i), G = dx/du; per sub-step P <- Jx P, G <- Jx G + Ju (Jx, Ju of wb_rk4_jacobian, dense and
+   column-major); with u = v - K x(i), A_i = P - G K and B_i = G (row-major). */
+int wb_jacobians(const casadi_real* X, const casadi_real* V, const casadi_real* K, casadi_real h, int n, int N,
+                 casadi_real* A, casadi_real* B) {{
+  const casadi_real* arg[{sz_arg}];
+  casadi_real* res[{sz_res}];
+  casadi_int iw[{sz_iw}];
+  casadi_real w[{sz_w}];
+  casadi_real x[WB_NX], u[WB_NU], xn[WB_NX], Jx[WB_NX * WB_NX], Ju[WB_NX * WB_NU];
+  casadi_real P[WB_NX * WB_NX], G[WB_NX * WB_NU], P1[WB_NX * WB_NX], G1[WB_NX * WB_NU];
+  int i, j, k, r, c, s;
+  for (i = 0; i < N; ++i) {{
+    for (k = 0; k < WB_NX; ++k) x[k] = X[i * WB_NX + k];
+    for (j = 0; j < WB_NU; ++j) {{
+      u[j] = V[i * WB_NU + j];
+      for (k = 0; k < WB_NX; ++k)
+        if (K[j * WB_NX + k] != 0.0) u[j] = u[j] - K[j * WB_NX + k] * x[k];
+    }}
+    for (k = 0; k < WB_NX * WB_NX; ++k) P[k] = 0.0;
+    for (k = 0; k < WB_NX; ++k) P[k * WB_NX + k] = 1.0;
+    for (k = 0; k < WB_NX * WB_NU; ++k) G[k] = 0.0;
+    for (s = 0; s < n; ++s) {{
+      arg[0] = x; arg[1] = u; arg[2] = &h; res[0] = xn; res[1] = Jx; res[2] = Ju;
+      if (wb_rk4_jacobian(arg, res, iw, w, 0)) return 1;
+      for (r = 0; r < WB_NX; ++r) {{
+        for (c = 0; c < WB_NX; ++c) {{
+          casadi_real acc = 0.0;
+          for (k = 0; k < WB_NX; ++k) acc += Jx[r + k * WB_NX] * P[k * WB_NX + c];
+          P1[r * WB_NX + c] = acc;
+        }}
+        for (c = 0; c < WB_NU; ++c) {{
+          casadi_real acc = Ju[r + c * WB_NX];
+          for (k = 0; k < WB_NX; ++k) acc += Jx[r + k * WB_NX] * G[k * WB_NU + c];
+          G1[r * WB_NU + c] = acc;
+        }}
+      }}
+      for (k = 0; k < WB_NX * WB_NX; ++k) P[k] = P1[k];
+      for (k = 0; k < WB_NX * WB_NU; ++k) G[k] = G1[k];
+      for (k = 0; k < WB_NX; ++k) x[k] = xn[k];
+    }}
+    for (r = 0; r < WB_NX; ++r) {{
+      for (c = 0; c < WB_NX; ++c) {{
+        casadi_real acc = P[r * WB_NX + c];
+        for (j = 0; j < WB_NU; ++j) acc -= G[r * WB_NU + j] * K[j * WB_NX + c];
+        A[(i * WB_NX + r) * WB_NX + c] = acc;
+      }}
+      for (c = 0; c < WB_NU; ++c) B[(i * WB_NX + r) * WB_NU + c] = G[r * WB_NU + c];
+    }}
   }}
   return 0;
 }}
@@ -754,8 +824,9 @@ class CompiledRK4Trial:
     compiler, ``WORKBENCH_NO_JIT`` is set or compilation fails; the caller then takes casadi's path.
     """
 
-    def __init__(self, function: Any, nx: int, nu: int, K: np.ndarray, T: float, n: int) -> None:
+    def __init__(self, function: Any, jacobians: Any, nx: int, nu: int, K: np.ndarray, T: float, n: int) -> None:
         self._fn = function
+        self._jac = jacobians
         self.nx, self.nu, self.n = nx, nu, n
         self.T = T
         self.h = T / n  # as in NonlinearPlant._rk4_step
@@ -782,20 +853,25 @@ class CompiledRK4Trial:
             compile_notice(what, reason, fallback)
             return None
         x, u, h = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
-        sub = ca.Function("wb_rk4_substep", [x, u, h], [_rk4_substep(f, x, u, h)], ["x", "u", "h"], ["x_next"])
+        xn = _rk4_substep(f, x, u, h)
+        sub = ca.Function("wb_rk4_substep", [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+        jac = ca.Function("wb_rk4_jacobian", [x, u, h], [xn, ca.densify(ca.jacobian(xn, x)), ca.densify(ca.jacobian(xn, u))],
+                          ["x", "u", "h"], ["x_next", "Jx", "Ju"])
         cg = ca.CodeGenerator("wb_trial.c", {"with_header": False, "casadi_real": "double"})
         cg.add(sub)
-        source = cg.dump() + _DRIVER.format(nx=nx, nu=nu, sz_arg=max(1, sub.sz_arg()), sz_res=max(1, sub.sz_res()),
-                                            sz_iw=max(1, sub.sz_iw()), sz_w=max(1, sub.sz_w()))
+        cg.add(jac)
+        sizes = {k: max(1, getattr(sub, f"sz_{k}")(), getattr(jac, f"sz_{k}")()) for k in ("arg", "res", "iw", "w")}
+        source = cg.dump() + _DRIVER.format(nx=nx, nu=nu, **{f"sz_{k}": v for k, v in sizes.items()})
         lib = _library(source, "wb_trial")
         if isinstance(lib, str):
             compile_notice(what, lib, fallback)
             return None
-        fn = lib.wb_trial
-        ptr = ctypes.POINTER(ctypes.c_double)
-        fn.argtypes = [ptr, ptr, ptr, ctypes.c_double, ctypes.c_int, ctypes.c_int, ptr]
-        fn.restype = ctypes.c_int
-        return cls(fn, nx, nu, K, T, n)
+        ptr, c_int = ctypes.POINTER(ctypes.c_double), ctypes.c_int
+        fn, jac_fn = lib.wb_trial, lib.wb_jacobians
+        fn.argtypes = [ptr, ptr, ptr, ctypes.c_double, c_int, c_int, ptr]
+        jac_fn.argtypes = [ptr, ptr, ptr, ctypes.c_double, c_int, c_int, ptr, ptr]
+        fn.restype = jac_fn.restype = c_int
+        return cls(fn, jac_fn, nx, nu, K, T, n)
 
     def __call__(self, x0: Any, V: Any) -> np.ndarray:
         """The states ``x(0..N)``, ``(N + 1, nx)``, from ``x0`` ``(nx,)`` for the inputs ``v`` ``(N, nu)``."""
@@ -814,3 +890,28 @@ class CompiledRK4Trial:
         if rc:
             raise SolverFailure(f"CompiledRK4Trial: the generated RK4 sub-step returned the error code {rc}")
         return X
+
+    def jacobians(self, X: Any, V: Any) -> tuple[np.ndarray, np.ndarray]:
+        r"""``(A_t, B_t)``, ``(N, nx, nx)`` and ``(N, nx, nu)``: the Jacobians of the period map
+        :math:`x(i+1) = F(x(i), v(i))` at the states ``X`` ``(>= N, nx)`` and inputs ``v`` ``(N, nu)``.
+
+        By the chain rule over the sub-steps (each sub-step's Jacobian generated by casadi), with
+        :math:`u = v - K x` inside: :math:`A = \partial F/\partial x - (\partial F/\partial u) K`,
+        :math:`B = \partial F/\partial u`. The same derivative as casadi's of the unrolled step, summed in another
+        order: they agree to round-off (not bit for bit).
+        """
+        import ctypes
+
+        V = np.ascontiguousarray(V, dtype=float)
+        N = V.shape[0]
+        X = np.ascontiguousarray(np.asarray(X, dtype=float)[:N])
+        if V.shape != (N, self.nu) or X.shape != (N, self.nx):
+            raise DimensionError(f"CompiledRK4Trial.jacobians: X must have >= N rows of {self.nx} and v shape (N, "
+                                 f"{self.nu}); got {X.shape} and {V.shape}")
+        A, B = np.empty((N, self.nx, self.nx)), np.empty((N, self.nx, self.nu))
+        ptr = ctypes.POINTER(ctypes.c_double)
+        rc = self._jac(X.ctypes.data_as(ptr), V.ctypes.data_as(ptr), self.K.ctypes.data_as(ptr), self.h, self.n, N,
+                       A.ctypes.data_as(ptr), B.ctypes.data_as(ptr))
+        if rc:
+            raise SolverFailure(f"CompiledRK4Trial: the generated RK4 Jacobian returned the error code {rc}")
+        return A, B

@@ -132,7 +132,7 @@ def test_divergence_is_detected_on_the_compiled_path():
 def test_nonlinear_trial_of_the_arm_simulates_in_c_like_casadi():
     from workbench.nonlinear import NonlinearTrial
 
-    arm = perturbed_arm(12, 9.81)
+    arm = perturbed_arm(3, 9.81)  # compiled above: one build fewer
     T, N = 0.012, 40
     Kp, Kv, U, x0 = command(arm, T, N, seed=12)
     fast = NonlinearTrial.arm(arm, T, Kp, Kv, N, x0)
@@ -142,6 +142,32 @@ def test_nonlinear_trial_of_the_arm_simulates_in_c_like_casadi():
     np.testing.assert_allclose(fast.response(U), ref.response(U), rtol=RTOL, atol=1e-14)
     w = np.random.default_rng(12).normal(0.0, 1e-3, (N, 6))
     np.testing.assert_array_equal(fast.simulate(U, w), ref.simulate(U, w))  # a disturbance: casadi's path
+
+
+def assert_same_jacobians(got, want) -> None:
+    """Jacobians summed in another order (chain rule over the sub-steps against casadi's AD of the unrolled step):
+    equal to round-off of the largest entry."""
+    for g, w in zip(got, want, strict=True):
+        assert g.shape == w.shape
+        np.testing.assert_allclose(g, w, rtol=1e-10, atol=1e-13 * np.abs(w).max())
+
+
+@needs_cc
+@pytest.mark.parametrize("seed, T, substeps", [(3, 0.012, None), (4, 0.002, 3)])
+def test_nonlinear_trial_of_the_arm_linearises_in_c_like_casadi(seed, T, substeps):
+    from workbench.nonlinear import NonlinearTrial
+
+    arm = perturbed_arm(seed, 9.81)
+    N = 30
+    Kp, Kv, U, x0 = command(arm, T, N, seed=seed)
+    fast = NonlinearTrial.arm(arm, T, Kp, Kv, N, x0)
+    ref = NonlinearTrial(arm.servo_step(T, Kp, Kv), fast.C, N, T, x0)
+    X = ref.simulate(U) + np.random.default_rng(seed).normal(0.0, 0.1, (N + 1, 6))  # off the trajectory too
+    assert_same_jacobians(fast.jacobians(X, U), ref.jacobians(X, U))
+    assert_same_jacobians(fast.state_jacobians(X, U), ref.state_jacobians(X, U))
+    compiled = arm.compiled_trial(T, Kp, Kv, substeps)
+    step = arm.servo_step(T, Kp, Kv, substeps)
+    assert_same_jacobians(compiled.jacobians(X, U), NonlinearTrial(step, fast.C, N, T, x0).state_jacobians(X, U))
 
 
 # ---------------------------------------------------------------------- a model that is not the arm
@@ -161,6 +187,7 @@ def test_generic_model_against_discretize_with_state_feedback():
     assert fast is not None
     X = fast([0.5, 0.0], V)
     np.testing.assert_allclose(X, ref.simulate(V), rtol=RTOL, atol=1e-15)
+    assert_same_jacobians(fast.jacobians(X, V), ref.state_jacobians(X, V))
     with pytest.raises(DimensionError, match="K"):
         CompiledRK4Trial.build(plant.f, np.zeros((2, 2)), T, n)
     with pytest.raises(DimensionError, match="v must have shape"):
