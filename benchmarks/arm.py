@@ -187,6 +187,30 @@ def measure(T: float, quick: bool, workdir: Path, accuracy: bool = True) -> dict
     return row
 
 
+def jacobian_row(quick: bool) -> dict:
+    """The Jacobians along one trial (what Gauss-Newton ILC linearises every trial), T = 12 ms: ours
+    (``NonlinearTrial.arm``, compiled C when a compiler is present) over casadi's mapped Jacobian of the step."""
+    from workbench.nonlinear import NonlinearTrial
+
+    T = 0.012
+    arm = TwoLinkArm.suzuki()
+    Kp, Kv = arm.design_gains(T)
+    _, x0, U = circle_command(arm, T, Kp, Kv)
+    N = U.shape[0]
+    ours = NonlinearTrial.arm(arm, T, Kp, Kv, N, x0)
+    ref = NonlinearTrial(arm.servo_step(T, Kp, Kv), ours.C, N, T, x0)
+    X = ref.simulate(U)
+    t_ours = cpu_time(lambda: ours.jacobians(X, U), 3 if quick else 5)
+    t_ref = cpu_time(lambda: ref.jacobians(X, U), 1 if quick else 3, target=0.0)
+    err = max(float(np.abs(a - b).max() / np.abs(b).max()) for a, b in zip(ours.jacobians(X, U), ref.jacobians(X, U),
+                                                                           strict=True))
+    path = "compiled C" if ours._compiled is not None else "casadi fallback (no compiler)"
+    return {"target": f"arm Jacobians along a trial (Gauss-Newton), ours / casadi, T = 12 ms (N = {N})",
+            "measured": t_ours / t_ref, "limit": float("nan"), "unit": "x",
+            "detail": f"ours {1e3 * t_ours:.3g} ms ({path}), casadi's mapped Jacobian {1e3 * t_ref:.3g} ms; agree to"
+                      f" {err:.1e} of the largest entry"}
+
+
 def _rows(quick: bool, accuracy: bool) -> list[dict]:
     with tempfile.TemporaryDirectory(prefix="bench-arm-") as tmp:
         return [measure(T, quick, Path(tmp), accuracy) for T in ((0.012,) if quick else PERIODS)]
@@ -203,7 +227,7 @@ def ratios(quick: bool) -> list[dict]:
             "detail": (f"ours {1e3 * r['ours']:.3g} ms ({path}), C {1e3 * r['c']:.3g} ms (hand-written RK4, gcc -O2,"
                        f" ctypes), casadi VM {1e3 * r['casadi']:.3g} ms; states agree to {r['err_c']:.1e} rel."),
         })
-    return out
+    return [*out, jacobian_row(quick)]
 
 
 def main() -> None:
@@ -219,6 +243,8 @@ def main() -> None:
               f" {r['err_c']:10.1e} {r['err8']:9.2e} {r['err_cv']:12.2e} {r['tip']:12.2f}")
     print("ours: TwoLinkArm.simulate_trial (compiled C trial when a compiler is present); casadi: compiled=False;"
           " plain C: the same RK4 by hand, gcc -O2, through ctypes")
+    j = jacobian_row(args.quick)
+    print(f"{j['target']}: {j['measured']:.3g}x; {j['detail']}")
 
 
 if __name__ == "__main__":
