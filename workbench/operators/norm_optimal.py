@@ -165,18 +165,23 @@ class NormOptimal(LearningOperator):
     inequalities : (F, g), optional
         General linear inequalities :math:`F\, \mathrm{vec}(u_{k+1}) \le g` (dense or sparse ``F``).
     solver : str
-        The solver of the constrained programme. ``"auto"`` (the default): PIQP
-        (:class:`~workbench.structured_qp.PIQPProgramme`) for the sparse formulation with stage-wise
-        constraints (every family but general ``inequalities`` rows that couple more than two consecutive
-        samples) and no ``solver_options``; cvxpy + clarabel otherwise (``solver_options`` are then
-        clarabel's, the former default's), and when piqp is not installed (with a one-line notice).
-        ``"PIQP"`` forces PIQP (``solver_options`` are PIQP settings); any other name is a cvxpy solver
-        (``"CLARABEL"``, ``"OSQP"``, ...) on :class:`~workbench.convex.ConvexProgramme`.
+        The solver of the constrained programme: ``"auto"`` (PIQP where it applies, else cvxpy + clarabel;
+        see Notes), ``"PIQP"`` (forced; ``solver_options`` are PIQP settings) or a cvxpy solver name
+        (``"CLARABEL"``, ``"OSQP"``, ...).
     formulation : {"auto", "dense", "sparse"}
         ``"auto"`` is ``"sparse"``: the banded KKT solve without constraints, the sparse
         state-space programme with them, both faster than their dense counterparts at every trial
         length measured, from N = 50 up (``benchmarks/noilc.py``). ``"dense"``: the cached Cholesky factor of
         :math:`G^T Q G + R`, or the dense lifted programme.
+
+    Notes
+    -----
+    ``solver="auto"`` (the default) takes PIQP (:class:`~workbench.structured_qp.PIQPProgramme`) for the sparse
+    formulation when every constraint is stage-wise (bounds on inputs, rates and outputs; general
+    ``inequalities`` rows coupling at most two consecutive samples) and no ``solver_options`` are given;
+    otherwise cvxpy + clarabel (:class:`~workbench.convex.ConvexProgramme`; ``solver_options`` are then
+    clarabel's, as with the former default ``"CLARABEL"``), and also when piqp is not installed (with a
+    one-line notice).
 
     Attributes set by ``design``
     ----------------------------
