@@ -179,9 +179,12 @@ def check_case(case: DesignCase, history: History | None = None, tolerance: floa
     if tags.linear:
         L0, L1 = op.lifted_matrices()
         Q = op.lifted_q() if q is not None and hasattr(op, "lifted_q") else None
-        lc = lifted_criteria(case.lifted.G, L0, L1, **({} if Q is None else {"Q": Q}))
+        lc = lifted_criteria(case.lifted.G, L0, L1, **({} if Q is None else {"Q": Q}), N=case.lifted.N)
         row["spectral_radius"], row["induced_norm"] = lc.spectral_radius, lc.induced_norm
-    row.update(_verdicts(row, bool(tags.causal), case.lifted.N, tolerance))
+        errors = (lc.spectral_radius_error, lc.induced_norm_error)
+    else:
+        errors = (0.0, 0.0)
+    row.update(_verdicts(row, bool(tags.causal), case.lifted.N, tolerance, *errors))
     if history is not None:
         row["max_input"] = float(np.max(history.max_input)) if history.n_trials else None
         row["input_growth"] = history.input_growth is not None
@@ -189,16 +192,24 @@ def check_case(case: DesignCase, history: History | None = None, tolerance: floa
     return row
 
 
-def _verdicts(row: Mapping[str, Any], causal: bool, N: int | None, tolerance: float) -> dict[str, Any]:
-    """``asymptotic``, ``monotone``, ``tolerance``, ``reason`` and ``converges`` from a row's numbers."""
+def _verdicts(row: Mapping[str, Any], causal: bool, N: int | None, tolerance: float, rho_error: float = 0.0,
+              norm_error: float = 0.0) -> dict[str, Any]:
+    """``asymptotic``, ``monotone``, ``tolerance``, ``reason`` and ``converges`` from a row's numbers; each verdict's
+    margin widened by the stated error of its value (an iterative induced norm: ``LiftedCriteria.induced_norm_error``),
+    so that a value the iteration cannot place on one side of 1 is ``marginal``."""
     crit, rho, norm = row.get("criterion"), row.get("spectral_radius"), row.get("induced_norm")
     asym = None if rho is None and crit is None else asymptotic_verdict(
-        spectral_radius=rho, criterion=crit, causal=causal, N=N, tolerance=tolerance)
+        spectral_radius=rho, criterion=crit, causal=causal, N=N, tolerance=_widened(tolerance, rho_error))
     mono = None if norm is None and crit is None else monotone_verdict(
-        induced_norm=norm, criterion=crit, causal=causal, N=N, tolerance=tolerance)
+        induced_norm=norm, criterion=crit, causal=causal, N=N, tolerance=_widened(tolerance, norm_error))
     return {"converges": None if asym is None else asym.converges,
             "asymptotic": None if asym is None else asym.state, "monotone": None if mono is None else mono.state,
             "tolerance": tolerance, "reason": combined_reason(asym, mono)}
+
+
+def _widened(tolerance: float, error: float) -> float:
+    """The verdict margin plus a value's stated error (kept below 1, where a verdict's tolerance must stay)."""
+    return tolerance if not error else min(float(tolerance) + float(error), 0.999)
 
 
 def _worst(rows: list[dict[str, Any]], causal: bool, tolerance: float) -> dict[str, Any]:

@@ -114,13 +114,17 @@ class CriterionResult:
         return _state(self.value, "satisfied", "violated")
 
 
-def _state(value: float, below: str, above: str) -> str:
+def _state(value: float, below: str, above: str, error: float = 0.0) -> str:
     """``below``, ``"marginal"`` or ``above`` for ``value`` against the threshold 1 with
-    :data:`workbench.verdict.MARGIN` (NaN counts as ``above``: no number proves convergence)."""
+    :data:`workbench.verdict.MARGIN` widened by the value's stated ``error`` (NaN counts as ``above``: no number
+    proves convergence)."""
     v = float(value)
     if np.isnan(v):
         return above
-    state = classify(v) if v >= 0 else "converges"
+    tol = MARGIN + float(error)
+    if tol >= 1.0:  # an error this large decides nothing
+        return "marginal"
+    state = classify(v, tol) if v >= 0 else "converges"
     return {"converges": below, "marginal": "marginal", "fails": above}[state]
 
 
@@ -385,16 +389,26 @@ class LiftedCriteria:
     induced_norm : float
         :math:`\|M_0\|_2` for one-trial laws; :math:`\|M_0\|_2 + \|M_1\|_2` for two-trial laws,
         a bound under which :math:`\max(\|x_{k+1}\|, \|x_k\|)` decreases every trial (``x`` the error, or
-        with ``Q`` the input's distance to its limit).
+        with ``Q`` the input's distance to its limit). Found iteratively on long trials (``norm_method``):
+        then it is a lower bound, and ``induced_norm_error`` bounds how far below it may lie.
     asymptotic, monotone : bool
-        ``spectral_radius < 1 - MARGIN`` and ``induced_norm < 1 - MARGIN`` (:data:`workbench.verdict.MARGIN`):
-        a value within the margin of 1 is neither (see ``asymptotic_state`` and ``monotone_state``).
+        ``spectral_radius < 1 - MARGIN`` and ``induced_norm < 1 - MARGIN`` (:data:`workbench.verdict.MARGIN`),
+        the margin widened by the stated error of the value: a value within the margin of 1 is neither (see
+        ``asymptotic_state`` and ``monotone_state``).
     method : str
-        How the eigenvalues were found: ``"triangular"`` (exactly, from the diagonals, when the
-        maps are lower triangular, i.e. causal) or ``"eig"`` (dense eigenvalues; for highly
-        non-normal maps these carry rounding errors of the size of the pseudospectra).
+        How the eigenvalues were found: ``"triangular"`` (exactly, from the diagonal blocks, when the
+        maps are block lower triangular, i.e. causal), ``"symmetric"`` (a symmetric map, e.g. norm-optimal
+        ILC's :math:`I - G (G^T G + R)^{-1} G^T`: its spectral radius is its induced norm) or ``"eig"`` (dense
+        eigenvalues; for highly non-normal maps these carry rounding errors of the size of the pseudospectra).
     map : str
         ``"error"`` (:math:`I - G L_0`) or ``"input"`` (:math:`Q (I - L_0 G)`, with a Q-filter).
+    norm_method : str
+        ``"dense"`` (LAPACK's SVD of the formed map) or ``"lanczos"`` (Golub-Kahan-Lanczos with matrix-free
+        products, by FFT for block Toeplitz factors: no :math:`O(N^3)` work).
+    induced_norm_error, spectral_radius_error : float
+        The stated accuracy of each value (0 for the dense and triangular paths, exact to rounding): the
+        Lanczos residual bound (see :func:`_golub_kahan`), and for ``"symmetric"`` also twice the estimated
+        asymmetry of the map (Bauer-Fike).
     """
 
     spectral_radius: float
@@ -403,16 +417,26 @@ class LiftedCriteria:
     monotone: bool
     method: str
     map: str = "error"
+    norm_method: str = "dense"
+    induced_norm_error: float = 0.0
+    spectral_radius_error: float = 0.0
+
+    @property
+    def induced_norm_bounds(self) -> tuple[float, float]:
+        """``(lower, upper)``: the Lanczos value is a lower bound of the norm (up to rounding); the upper end adds
+        the residual bound (a singular value lies there; the largest one, unless the start vector missed it)."""
+        return self.induced_norm, self.induced_norm + self.induced_norm_error
 
     @property
     def asymptotic_state(self) -> str:
-        """``"converges"``, ``"marginal"`` (``|spectral_radius - 1| <= MARGIN``) or ``"fails"``."""
-        return _state(self.spectral_radius, "converges", "fails")
+        """``"converges"``, ``"marginal"`` (``|spectral_radius - 1| <= MARGIN + spectral_radius_error``) or
+        ``"fails"``."""
+        return _state(self.spectral_radius, "converges", "fails", self.spectral_radius_error)
 
     @property
     def monotone_state(self) -> str:
-        """``"converges"``, ``"marginal"`` (``|induced_norm - 1| <= MARGIN``) or ``"fails"``."""
-        return _state(self.induced_norm, "converges", "fails")
+        """``"converges"``, ``"marginal"`` (``|induced_norm - 1| <= MARGIN + induced_norm_error``) or ``"fails"``."""
+        return _state(self.induced_norm, "converges", "fails", self.induced_norm_error)
 
 
 def _matrix(owner: str, name: str, M, shape: tuple[int, int]) -> np.ndarray:
@@ -424,12 +448,30 @@ def _matrix(owner: str, name: str, M, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _finite(owner: str, name: str, M: np.ndarray) -> None:
+    if np.isfinite(np.sum(M)):  # a finite sum has finite terms (an overflowing sum takes the entrywise test)
+        return
     if not np.all(np.isfinite(M)):
         raise NonFiniteError(f"{owner}: {name} holds NaN or inf; a spectral radius needs finite entries")
 
 
+#: Up to this many rows the trial-to-trial map is formed and decomposed densely (cheaper than any iteration).
+DENSE_SIZE = 256
+#: Relative accuracy the Golub-Kahan-Lanczos iteration aims at for the induced norm (1 % of ``MARGIN``).
+NORM_RTOL = 1e-8
+#: Beyond this many rows Golub-Kahan-Lanczos re-orthogonalises one basis only.
+ONE_SIDED_SIZE = 4000
+#: At most this many Golub-Kahan-Lanczos steps (the accuracy reached is stated in the result either way).
+NORM_MAX_STEPS = 500
+#: Relative asymmetry below which a trial-to-trial map counts as symmetric (its spectral radius is its norm).
+SYMMETRY_RTOL = 1e-9
+#: Up to this many rows a symmetric map's eigenvalues are dense (``eigvalsh``); Lanczos beyond.
+SYMMETRIC_DENSE_SIZE = 3000
+#: Block Toeplitz factors with at least this many samples are applied by FFT (dense products below).
+FFT_SAMPLES = 64
+
+
 def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
-                    Q: np.ndarray | None = None) -> LiftedCriteria:
+                    Q: np.ndarray | None = None, *, N: int | None = None, method: str = "auto") -> LiftedCriteria:
     r"""Spectral radius and induced norm of the trial-to-trial map.
 
     With :math:`u_{k+1} = u_k + L_0 e_k + L_1 e_{k-1}` and :math:`e = r - G u - d`, the error map
@@ -442,8 +484,25 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     .. math:: u_{k+1} = Q (I - L_0 G) u_k - Q L_1 G u_{k-1} + Q (L_0 + L_1)(r - d)
 
     (Norrlöf and Gunnarsson, 2002): the criteria are those of :math:`Q(I - L_0 G)` (and :math:`-Q L_1 G`).
+
+    **Without** :math:`O(N^3)` **work** (``method="auto"``, maps with more than :data:`DENSE_SIZE` rows):
+
+    * a causal law's factors are block lower triangular (sample-major, ``(ny, nu)`` blocks of ``G``), so the map is
+      too, and its eigenvalues are those of its ``N`` diagonal blocks, :math:`I - G_{ii} L_{0,ii}` (the union over
+      the samples; a two-trial law: of the ``2m x 2m`` companions of the diagonal blocks);
+    * a symmetric map (norm-optimal ILC) has spectral radius = induced norm;
+    * the induced norm by Golub-Kahan-Lanczos (:func:`_golub_kahan`) with matrix-free products, by FFT for block
+      Toeplitz factors (an LTI plant's ``G``, a filter's ``L0``: :math:`O(N \log N)` each), to the relative
+      accuracy :data:`NORM_RTOL`, stated in ``induced_norm_error``;
+    * only a non-causal, non-symmetric map still takes dense eigenvalues (``"eig"``).
+
+    ``method="dense"`` forms the map and takes LAPACK's eigenvalues and SVD (the reference). ``N``: the trial
+    length (default: inferred from the shapes, which suits one input and one output; give it for MIMO, whose
+    blocks are then ``(ny, nu)``).
     """
     owner = "lifted_criteria"
+    if method not in ("auto", "dense"):
+        raise ChoiceError(f"{owner}: method must be 'auto' or 'dense'; got {method!r}")
     G = np.asarray(G, dtype=float)
     if G.ndim != 2:
         raise DimensionError(f"{owner}: G must be a matrix; got shape {G.shape}")
@@ -455,37 +514,324 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     check_dense(owner, f"the dense trial-to-trial map of a {n_max}-sample lifted trial",
                 dense_bytes(n_max, n_max) * (3 if L1m is None else 2 * 4 + 3),
                 "The frequency-domain criterion (learning_criterion) needs no lifted matrix.")
+    n = G.shape[0] if Q is None else G.shape[1]
+    Qm = None if Q is None else _matrix(owner, "Q", Q, (n, n))
+    if L1m is not None and not np.any(L1m):
+        L1m = None
+    if method == "dense" or n <= DENSE_SIZE:
+        return _dense_criteria(G, L0, L1m, Qm)
+    if N is None:
+        N = int(np.gcd(*G.shape))
+    N = positive_int(owner, "N", N)
+    if G.shape[0] % N or G.shape[1] % N:
+        raise DimensionError(f"{owner}: N = {N} does not divide the shape {G.shape} of G into (ny, nu) blocks")
+    return _structured_criteria(G, L0, L1m, Qm, N)
+
+
+def _dense_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q: np.ndarray | None) -> LiftedCriteria:
+    """The reference: the formed maps, their eigenvalues (diagonals when triangular) and LAPACK's SVD."""
     if Q is None:
         n = G.shape[0]
         M0 = np.eye(n) - G @ L0
-        M1 = None if L1m is None or not np.any(L1m) else -G @ L1m
+        M1 = None if L1 is None else -G @ L1
     else:
         n = G.shape[1]
-        Qm = _matrix(owner, "Q", Q, (n, n))
-        M0 = Qm @ (np.eye(n) - L0 @ G)
-        M1 = None if L1m is None or not np.any(L1m) else -Qm @ L1m @ G
+        M0 = Q @ (np.eye(n) - L0 @ G)
+        M1 = None if L1 is None else -Q @ L1 @ G
     tri = not np.any(np.triu(M0, 1)) and (M1 is None or not np.any(np.triu(M1, 1)))
     if M1 is None:
         rho = float(np.max(np.abs(np.diag(M0)))) if tri else float(np.max(np.abs(np.linalg.eigvals(M0))))
         norm = float(np.linalg.norm(M0, 2))
     else:
         if tri:
-            a, b = np.diag(M0), np.diag(M1)
-            # per diagonal entry: lambda^2 - a lambda - b = 0
-            disc = np.sqrt((a**2 + 4 * b).astype(complex))
-            rho = float(np.max(np.maximum(np.abs((a + disc) / 2), np.abs((a - disc) / 2))))
+            rho = _two_trial_radius(np.diag(M0), np.diag(M1))
         else:
             comp = np.block([[M0, M1], [np.eye(n), np.zeros((n, n))]])
             rho = float(np.max(np.abs(np.linalg.eigvals(comp))))
         norm = float(np.linalg.norm(M0, 2) + np.linalg.norm(M1, 2))
+    return _result(rho, 0.0, norm, 0.0, "triangular" if tri else "eig", Q, "dense")
+
+
+def _two_trial_radius(a: np.ndarray, b: np.ndarray) -> float:
+    r"""Per diagonal entry of triangular maps: the roots of :math:`\lambda^2 - a \lambda - b = 0`."""
+    disc = np.sqrt((a**2 + 4 * b).astype(complex))
+    return float(np.max(np.maximum(np.abs((a + disc) / 2), np.abs((a - disc) / 2))))
+
+
+def _result(rho: float, rho_err: float, norm: float, norm_err: float, method: str, Q, norm_method: str):
     return LiftedCriteria(
-        spectral_radius=rho,
-        induced_norm=norm,
-        asymptotic=_below(rho),
-        monotone=_below(norm),
-        method="triangular" if tri else "eig",
-        map="error" if Q is None else "input",
+        spectral_radius=rho, induced_norm=norm, asymptotic=_state(rho, "y", "n", rho_err) == "y",
+        monotone=_state(norm, "y", "n", norm_err) == "y", method=method, map="error" if Q is None else "input",
+        norm_method=norm_method, induced_norm_error=norm_err, spectral_radius_error=rho_err,
     )
+
+
+def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q: np.ndarray | None,
+                         N: int) -> LiftedCriteria:
+    """The criteria without forming the maps (see :func:`lifted_criteria`)."""
+    ny, nu = G.shape[0] // N, G.shape[1] // N
+    fG, fL0 = _Factor(G, ny, nu), _Factor(L0, nu, ny)
+    fL1 = None if L1 is None else _Factor(L1, nu, ny)
+    fQ = None if Q is None else _Factor(Q, nu, nu)
+    if fQ is None:  # the error map
+        m0 = (lambda x: x - fG.mv(fL0.mv(x)), lambda y: y - fL0.rmv(fG.rmv(y)))
+        m1 = None if fL1 is None else (lambda x: -fG.mv(fL1.mv(x)), lambda y: -fL1.rmv(fG.rmv(y)))
+    else:  # the input map
+        m0 = (lambda x: fQ.mv(x - fL0.mv(fG.mv(x))), lambda y: (lambda z: z - fG.rmv(fL0.rmv(z)))(fQ.rmv(y)))
+        m1 = None if fL1 is None else (lambda x: -fQ.mv(fL1.mv(fG.mv(x))), lambda y: -fG.rmv(fL1.rmv(fQ.rmv(y))))
+    n = G.shape[0] if Q is None else G.shape[1]
+    factors = [f for f in (fG, fL0, fL1, fQ) if f is not None]
+    starts: list[np.ndarray | None] = [None, None]
+    if all(f.lower and f.toeplitz for f in factors):  # a causal LTI law: the maps are block Toeplitz themselves
+        m = ny if fQ is None else nu
+        eye = np.zeros((N, m, m))
+        eye[0] = np.eye(m)
+        if fQ is None:
+            t0 = eye - _bconv(fG.column(), fL0.column())
+            t1 = None if fL1 is None else -_bconv(fG.column(), fL1.column())
+        else:
+            t0 = _bconv(fQ.column(), eye - _bconv(fL0.column(), fG.column()))
+            t1 = None if fL1 is None else -_bconv(fQ.column(), _bconv(fL1.column(), fG.column()))
+        T0 = _LowerToeplitz(t0)
+        m0, starts[0] = (T0.mv, T0.rmv), T0.peak_start()
+        if t1 is not None:
+            T1 = _LowerToeplitz(t1)
+            m1, starts[1] = (T1.mv, T1.rmv), T1.peak_start()
+    if m1 is None:
+        asym = _asymmetry(*m0, n)
+        scale = np.linalg.norm(m0[0](np.ones(n))) / np.sqrt(n) + 1.0
+        if asym <= SYMMETRY_RTOL * scale and n <= SYMMETRIC_DENSE_SIZE:
+            # symmetric to rounding (norm-optimal ILC): the radius is the norm; dense symmetric eigenvalues, because
+            # their top end clusters at 1 (the small singular values of G) where Lanczos converges slowly
+            M0 = np.eye(n) - G @ L0 if Q is None else Q @ (np.eye(n) - L0 @ G)
+            rho = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (M0 + M0.T)))))
+            return _result(rho, asym, rho, asym, "symmetric", Q, "dense")
+    norm, norm_err, _ = _golub_kahan(*m0, n, start=starts[0])
+    if m1 is not None:
+        n1, e1, _ = _golub_kahan(*m1, n, start=starts[1])
+        norm, norm_err = norm + n1, norm_err + e1
+    if all(f.lower for f in factors):  # causal: block lower triangular, eigenvalues of the diagonal blocks
+        dG, dL0 = fG.diagonal(), fL0.diagonal()
+        if fQ is None:
+            D0 = np.eye(ny) - dG @ dL0
+            D1 = None if fL1 is None else -dG @ fL1.diagonal()
+        else:
+            dQ = fQ.diagonal()
+            D0 = dQ @ (np.eye(nu) - dL0 @ dG)
+            D1 = None if fL1 is None else -dQ @ fL1.diagonal() @ dG
+        m = D0.shape[1]
+        if D1 is None:
+            rho = float(np.max(np.abs(D0[:, 0, 0] if m == 1 else np.linalg.eigvals(D0))))
+        elif m == 1:
+            rho = _two_trial_radius(D0[:, 0, 0], D1[:, 0, 0])
+        else:
+            comp = np.block([[D0, D1], [np.broadcast_to(np.eye(m), D0.shape), np.zeros_like(D0)]])
+            rho = float(np.max(np.abs(np.linalg.eigvals(comp))))
+        return _result(rho, 0.0, norm, norm_err, "triangular", Q, "lanczos")
+    if m1 is None and asym <= SYMMETRY_RTOL * scale:  # a long symmetric map: rho = ||M|| (Bauer-Fike: within 2 ||K||)
+        return _result(norm, norm_err + 2 * asym, norm, norm_err, "symmetric", Q, "lanczos")
+    dense = _dense_criteria(G, L0, L1, Q)  # a non-causal, non-symmetric map: dense eigenvalues (O(N^3))
+    return _result(dense.spectral_radius, 0.0, norm, norm_err, dense.method, Q, "lanczos")
+
+
+def _top_singular(alpha: np.ndarray, beta: np.ndarray) -> tuple[float, float]:
+    r"""The largest singular value of the upper bidiagonal :math:`B` (diagonal ``alpha``, super-diagonal ``beta``)
+    and the last entry of its left singular vector, from the tridiagonal :math:`B B^T` (:math:`O(k)` per step)."""
+    import scipy.linalg as sla
+
+    k = alpha.size
+    if k == 1:
+        return float(abs(alpha[0])), 1.0
+    d = alpha**2 + np.r_[beta**2, 0.0]
+    e = alpha[1:] * beta
+    w, v = sla.eigh_tridiagonal(d, e, select="i", select_range=(k - 1, k - 1))
+    return float(np.sqrt(max(w[0], 0.0))), float(v[-1, 0])
+
+
+def _asymmetry(mv, rmv, n: int, seed: int = 1, steps: int = 4) -> float:
+    r"""An estimate of :math:`\|K\|_2`, :math:`K = (M - M^T)/2`, by a few power steps on :math:`K^T K = -K^2`."""
+    x = np.random.default_rng(seed).standard_normal(n)
+    x /= np.linalg.norm(x)
+    est = 0.0
+    for _ in range(steps):
+        y = 0.5 * (mv(x) - rmv(x))
+        est = float(np.linalg.norm(y))
+        if est == 0.0:
+            return 0.0
+        x = y / est
+    return est
+
+
+class _Factor:
+    r"""One lifted factor (``G``, ``L_0``, ``L_1`` or ``Q``), sample-major with ``(p, q)`` blocks: its products
+    :math:`A x`, :math:`A^T y` (by FFT when it is block Toeplitz, else dense) and its structure."""
+
+    def __init__(self, A: np.ndarray, p: int, q: int) -> None:
+        self.A, self.p, self.q, self.N = A, p, q, A.shape[0] // p
+        self.toeplitz = _is_block_toeplitz(A, p, q)
+        if self.toeplitz:
+            col = A[:, :q].reshape(self.N, p, q)  # t_k, k >= 0
+            row = A[:p, :].reshape(p, self.N, q).transpose(1, 0, 2)  # t_{-k}
+            self.lower = not np.any(row[1:])
+            self._t = np.concatenate([row[:0:-1], col])  # t_{-(N-1)} .. t_{N-1}
+            self._fft = None
+        else:
+            self.lower = _is_block_lower(A, p, q)
+
+    def column(self) -> np.ndarray:
+        """The ``(N, p, q)`` first block column (of a block Toeplitz factor)."""
+        return self.A[:, :self.q].reshape(self.N, self.p, self.q)
+
+    def diagonal(self) -> np.ndarray:
+        """The ``(N, p, q)`` diagonal blocks."""
+        idx = np.arange(self.N)
+        return self.A.reshape(self.N, self.p, self.N, self.q)[idx, :, idx, :]
+
+    def _spectra(self) -> tuple[int, np.ndarray, np.ndarray]:
+        if self._fft is None:
+            import scipy.fft as sfft
+
+            L = sfft.next_fast_len(3 * self.N - 2, real=True)
+            self._fft = (L, sfft.rfft(self._t, n=L, axis=0), sfft.rfft(self._t[::-1].transpose(0, 2, 1), n=L, axis=0))
+        return self._fft
+
+    def _conv(self, spec: np.ndarray, L: int, x: np.ndarray, width: int) -> np.ndarray:
+        import scipy.fft as sfft
+
+        X = sfft.rfft(x.reshape(self.N, -1), n=L, axis=0)
+        y = sfft.irfft(np.einsum("kab,kb->ka", spec, X), n=L, axis=0)
+        return y[self.N - 1:2 * self.N - 1].reshape(-1)
+
+    def mv(self, x: np.ndarray) -> np.ndarray:
+        if not self.toeplitz or self.N < 64:
+            return self.A @ x
+        L, fwd, _ = self._spectra()
+        return self._conv(fwd, L, x, self.q)
+
+    def rmv(self, y: np.ndarray) -> np.ndarray:
+        if not self.toeplitz or self.N < 64:
+            return self.A.T @ y
+        L, _, adj = self._spectra()
+        return self._conv(adj, L, y, self.p)
+
+
+class _LowerToeplitz:
+    r"""A block lower-triangular Toeplitz map from its first block column ``t`` ``(N, p, q)``: products by FFT of
+    length :math:`\ge 2N - 1` (the finite section of a causal LTI map: :math:`y_i = \sum_{l \le i} t_{i-l} x_l`)."""
+
+    def __init__(self, t: np.ndarray) -> None:
+        import scipy.fft as sfft
+
+        self.t, (self.N, self.p, self.q) = t, t.shape
+        self.L = sfft.next_fast_len(2 * self.N - 1, real=True)
+        self.T = sfft.rfft(t, n=self.L, axis=0)  # (L/2 + 1, p, q)
+
+    def mv(self, x: np.ndarray) -> np.ndarray:
+        import scipy.fft as sfft
+
+        X = sfft.rfft(x.reshape(self.N, self.q), n=self.L, axis=0)
+        return sfft.irfft(np.einsum("kab,kb->ka", self.T, X), n=self.L, axis=0)[:self.N].reshape(-1)
+
+    def rmv(self, y: np.ndarray) -> np.ndarray:
+        import scipy.fft as sfft
+
+        # (T^T y)_l = sum_{i >= l} t_{i-l}^T y_i: the correlation, by the time-reversed product
+        Y = sfft.rfft(y.reshape(self.N, self.p)[::-1], n=self.L, axis=0)
+        return sfft.irfft(np.einsum("kba,kb->ka", self.T, Y), n=self.L, axis=0)[:self.N][::-1].reshape(-1)
+
+    def peak_start(self) -> np.ndarray:
+        """A start vector for Lanczos near the top singular vector: a windowed sinusoid at the peak frequency of
+        the symbol (the top singular vectors of a long Toeplitz section concentrate there)."""
+        import scipy.fft as sfft
+
+        K = sfft.next_fast_len(8 * self.N, real=True)
+        S = sfft.rfft(self.t, n=K, axis=0)  # the symbol on [0, pi]
+        gain = np.linalg.norm(S.reshape(S.shape[0], -1), axis=1)
+        k = int(np.argmax(gain))
+        w = np.pi * k / (S.shape[0] - 1)
+        i = np.arange(self.N)
+        win = np.sin(np.pi * (i + 0.5) / self.N)
+        _, _, vh = np.linalg.svd(S[k])
+        direction = np.real(vh[0].conj())  # the input direction of the peak
+        v = (win * np.cos(w * i + 0.3))[:, None] * direction[None, :]
+        return v.reshape(-1) + 1e-3 * np.random.default_rng(0).standard_normal(v.size)
+
+
+def _bconv(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The first ``N`` blocks of the block convolution of ``a`` ``(N, p, r)`` and ``b`` ``(N, r, q)``: the first block
+    column of the product of two block lower-triangular Toeplitz sections (exact: causal sections compose)."""
+    import scipy.fft as sfft
+
+    N = a.shape[0]
+    L = sfft.next_fast_len(2 * N - 1, real=True)
+    A, B = sfft.rfft(a, n=L, axis=0), sfft.rfft(b, n=L, axis=0)
+    return sfft.irfft(np.einsum("kab,kbc->kac", A, B), n=L, axis=0)[:N]
+
+
+def _is_block_toeplitz(A: np.ndarray, p: int, q: int, rows: int = 1024) -> bool:
+    """Block ``(i, l)`` depends on ``i - l`` only: ``A[p:, q:] == A[:-p, :-q]`` exactly (chunked)."""
+    n = A.shape[0] - p
+    return all(np.array_equal(A[p + s:p + min(s + rows, n), q:], A[s:min(s + rows, n), :-q]) for s in range(0, n, rows))
+
+
+def _is_block_lower(A: np.ndarray, p: int, q: int, blocks: int = 64) -> bool:
+    """Every block above the block diagonal is zero (a causal map), checked by chunks of block rows."""
+    N = A.shape[0] // p
+    for i0 in range(0, N, blocks):
+        i1 = min(i0 + blocks, N)
+        if np.any(A[i0 * p:i1 * p, i1 * q:]):
+            return False
+        sub = A[i0 * p:i1 * p, i0 * q:i1 * q].reshape(i1 - i0, p, i1 - i0, q)
+        above = np.triu(np.ones((i1 - i0, i1 - i0), dtype=bool), 1)
+        if np.any(sub.transpose(0, 2, 1, 3)[above]):
+            return False
+    return True
+
+
+def _golub_kahan(mv, rmv, n: int, rtol: float = NORM_RTOL, max_steps: int = NORM_MAX_STEPS, seed: int = 0,
+                 start: np.ndarray | None = None) -> tuple[float, float, int]:
+    r"""The largest singular value of a matrix-free :math:`M` by Golub-Kahan-Lanczos bidiagonalisation.
+
+    With :math:`\beta_0 = 0` and a unit :math:`v_1` (``start``, else random): :math:`\alpha_j u_j = M v_j -
+    \beta_{j-1} u_{j-1}`, :math:`\beta_j v_{j+1} = M^T u_j - \alpha_j v_j` (Golub and Kahan, 1965; Golub and Van
+    Loan, *Matrix Computations*, 4th ed., section 10.4), both bases re-orthogonalised in full. Then
+    :math:`M V_k = U_k B_k` with :math:`B_k` upper bidiagonal, and the largest singular value :math:`\theta` of
+    :math:`B_k = U_k^T M V_k` is a lower bound of :math:`\|M\|_2`. Its Ritz vector has the residual
+    :math:`\|M^T M x - \theta^2 x\| = \theta \beta_k |p_k|` (:math:`p` the left singular vector of :math:`B_k`),
+    so a singular value of :math:`M` lies within :math:`\beta_k |p_k|` of :math:`\theta`. Beyond
+    :data:`ONE_SIDED_SIZE` rows only the right basis is re-orthogonalised (one-sided re-orthogonalisation, Simon
+    and Zha, SIAM J. Sci. Comput. 21(6), 2000), which keeps the singular values accurate at half the memory traffic.
+
+    Returns ``(theta, beta_k |p_k|, steps)``; stops when the residual is below ``rtol * theta``.
+    """
+    k_max = min(n, max_steps)
+    full = n <= ONE_SIDED_SIZE
+    V, U = np.zeros((k_max + 1, n)), np.zeros((k_max, n))
+    alpha, beta = np.zeros(k_max), np.zeros(k_max)
+    v = np.random.default_rng(seed).standard_normal(n) if start is None else np.asarray(start, float)
+    V[0] = v / np.linalg.norm(v)
+    theta, err, j = 0.0, np.inf, 0
+    for j in range(k_max):
+        u = mv(V[j])
+        if j:
+            u -= beta[j - 1] * U[j - 1]
+            if full:
+                u -= U[:j].T @ (U[:j] @ u)
+        alpha[j] = np.linalg.norm(u)
+        if alpha[j] == 0.0:  # M v_j lies in the span found: the Krylov space is invariant, B_(j-1) exact
+            theta = _top_singular(alpha[:j], beta[:j - 1])[0] if j else 0.0
+            err = 0.0
+            break
+        U[j] = u / alpha[j]
+        w = rmv(U[j]) - alpha[j] * V[j]
+        w -= V[:j + 1].T @ (V[:j + 1] @ w)
+        beta[j] = np.linalg.norm(w)
+        theta, p_last = _top_singular(alpha[:j + 1], beta[:j])
+        err = float(beta[j] * abs(p_last))
+        if err <= rtol * theta or beta[j] == 0.0:
+            break
+        V[j + 1] = w / beta[j]
+    return theta, err, j + 1
 
 
 def q_floor(lifted, op, reference) -> np.ndarray:

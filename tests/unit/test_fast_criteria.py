@@ -1,0 +1,167 @@
+"""Fast criteria (issue 14): the structured lifted criteria against the dense reference, the exact criterion on
+slycot against python-control's linfnorm, and the SOCP filter on Clarabel directly against the cvxpy path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from workbench import Plant, lift
+from workbench.stability import (
+    DENSE_SIZE,
+    NORM_RTOL,
+    LiftedCriteria,
+    _Factor,
+    _golub_kahan,
+    lifted_criteria,
+)
+from workbench.verdict import MARGIN
+
+N_LONG = DENSE_SIZE + 64  # past the dense size: the structured path
+
+
+def _stable_plant(rng, order: int = 3, dt: float = 0.01, ny: int = 1, nu: int = 1) -> Plant:
+    poles = rng.uniform(0.2, 0.9, order) * rng.choice([-1, 1], order)
+    A = np.diag(poles) + np.triu(rng.standard_normal((order, order)) * 0.1, 1)
+    B = rng.standard_normal((order, nu))
+    C = rng.standard_normal((ny, order))
+    return Plant(A, B, C, np.zeros((ny, nu)), dt)
+
+
+def _fir_toeplitz(taps: np.ndarray, N: int, lead: int) -> np.ndarray:
+    """Banded Toeplitz with entry (i, l) = taps[i - l + lead] (``lead`` super-diagonals)."""
+    col = np.zeros(N)
+    row = np.zeros(N)
+    for k, c in enumerate(taps):
+        d = k - lead
+        if d >= 0 and d < N:
+            col[d] = c
+        elif d < 0 and -d < N:
+            row[-d] = c
+    row[0] = col[0]
+    return sla.toeplitz(col, row)
+
+
+def _agree(fast: LiftedCriteria, ref: LiftedCriteria, rho_rel: float = 1e-10) -> None:
+    assert fast.spectral_radius == pytest.approx(ref.spectral_radius, rel=rho_rel, abs=1e-13)
+    # the Lanczos value is a lower bound (to rounding) and the stated error covers the gap to the dense norm
+    lo, hi = fast.induced_norm_bounds
+    assert lo <= ref.induced_norm * (1 + 1e-12) + 1e-14
+    assert ref.induced_norm <= hi * (1 + 1e-12) + 1e-14
+    assert fast.induced_norm_error <= 0.1 * MARGIN * max(1.0, ref.induced_norm)  # far inside the verdict margin
+    assert fast.induced_norm == pytest.approx(ref.induced_norm, rel=1e-8)
+    assert fast.asymptotic_state == ref.asymptotic_state and fast.monotone_state == ref.monotone_state
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_causal_toeplitz_law_matches_dense(seed):
+    rng = np.random.default_rng(seed)
+    tr = lift(_stable_plant(rng), N_LONG)
+    h_r = tr.G[0, 0]
+    taps = np.r_[rng.uniform(0.2, 1.6) / h_r, rng.standard_normal(3) * 0.1 / abs(h_r)]
+    L0 = _fir_toeplitz(taps, N_LONG, 0)
+    fast, ref = lifted_criteria(tr.G, L0), lifted_criteria(tr.G, L0, method="dense")
+    assert fast.method == ref.method == "triangular" and fast.norm_method == "lanczos" and ref.norm_method == "dense"
+    _agree(fast, ref, rho_rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_time_varying_block_triangular_mimo_matches_dense(seed):
+    """Block lower triangular (2 x 2 blocks), not Toeplitz: the eigenvalues of the diagonal blocks."""
+    rng = np.random.default_rng(10 + seed)
+    N, m = N_LONG // 2, 2
+    mask = np.kron(np.tril(np.ones((N, N))), np.ones((m, m))).astype(bool)
+    G = np.where(mask, rng.standard_normal((N * m, N * m)) * 0.02, 0.0)
+    L0 = np.where(mask, rng.standard_normal((N * m, N * m)) * 0.02, 0.0)
+    for i in range(N):  # diagonal blocks with complex eigenvalues of I - G_ii L0_ii
+        s = slice(i * m, (i + 1) * m)
+        G[s, s] = rng.standard_normal((m, m))
+        L0[s, s] = rng.standard_normal((m, m)) * 0.5
+    fast, ref = lifted_criteria(G, L0, N=N), lifted_criteria(G, L0, method="dense")
+    assert fast.method == "triangular" and ref.method == "eig"  # the dense path sees no scalar triangle
+    _agree(fast, ref, rho_rel=1e-9)
+
+
+def test_two_trial_and_q_filtered_causal_maps_match_dense():
+    rng = np.random.default_rng(5)
+    tr = lift(_stable_plant(rng), N_LONG)
+    h_r = tr.G[0, 0]
+    L0 = _fir_toeplitz(np.array([0.8 / h_r, 0.1 / h_r]), N_LONG, 0)
+    L1 = _fir_toeplitz(np.array([0.3 / h_r, -0.05 / h_r]), N_LONG, 0)
+    _agree(lifted_criteria(tr.G, L0, L1), lifted_criteria(tr.G, L0, L1, method="dense"))
+    Q = _fir_toeplitz(np.array([0.6, 0.3, 0.1]), N_LONG, 0)  # causal Q
+    fast = lifted_criteria(tr.G, L0, Q=Q)
+    assert fast.map == "input" and fast.method == "triangular"
+    _agree(fast, lifted_criteria(tr.G, L0, Q=Q, method="dense"))
+    fast2 = lifted_criteria(tr.G, L0, L1, Q=Q)
+    _agree(fast2, lifted_criteria(tr.G, L0, L1, Q=Q, method="dense"))
+
+
+@pytest.mark.parametrize("weight", [1e-2, 1e-6])
+def test_symmetric_norm_optimal_map_matches_dense(weight):
+    rng = np.random.default_rng(7)
+    G = lift(_stable_plant(rng), N_LONG).G
+    L0 = np.linalg.solve(G.T @ G + weight * np.eye(N_LONG), G.T)
+    fast, ref = lifted_criteria(G, L0), lifted_criteria(G, L0, method="dense")
+    assert fast.method == "symmetric" and ref.method == "eig"
+    assert fast.spectral_radius == pytest.approx(ref.spectral_radius, rel=1e-12)
+    assert fast.induced_norm == pytest.approx(ref.induced_norm, rel=1e-12)
+    assert fast.spectral_radius_error <= 1e-12
+
+
+def test_non_causal_non_symmetric_map_keeps_dense_eigenvalues():
+    rng = np.random.default_rng(8)
+    tr = lift(_stable_plant(rng), N_LONG)
+    h_r = tr.G[0, 0]
+    L0 = _fir_toeplitz(np.array([0.2 / h_r, 0.5 / h_r, 0.1 / h_r]), N_LONG, 1)  # one sample of lead beyond r
+    fast, ref = lifted_criteria(tr.G, L0), lifted_criteria(tr.G, L0, method="dense")
+    assert fast.method == ref.method == "eig" and fast.norm_method == "lanczos"
+    _agree(fast, ref)
+
+
+@pytest.mark.parametrize(("p", "q"), [(1, 1), (2, 1), (1, 2), (2, 3)])
+def test_fft_products_of_block_toeplitz_factors_match_dense(p, q):
+    rng = np.random.default_rng(p * 10 + q)
+    N = 80
+    t = rng.standard_normal((2 * N - 1, p, q))  # blocks t_{-(N-1)} .. t_{N-1}
+    k = np.arange(N)[:, None] - np.arange(N)[None, :] + N - 1
+    A = t[k].transpose(0, 2, 1, 3).reshape(N * p, N * q)
+    f = _Factor(A, p, q)
+    assert f.toeplitz and not f.lower
+    x, y = rng.standard_normal(N * q), rng.standard_normal(N * p)
+    np.testing.assert_allclose(f.mv(x), A @ x, rtol=0, atol=1e-12 * np.abs(A).sum(axis=1).max() * np.abs(x).max())
+    np.testing.assert_allclose(f.rmv(y), A.T @ y, rtol=0, atol=1e-12 * np.abs(A).sum(axis=0).max() * np.abs(y).max())
+    A[3 * p, 5 * q] += 1.0  # one entry off the pattern: not Toeplitz, dense products
+    assert not _Factor(A, p, q).toeplitz
+
+
+def test_golub_kahan_brackets_the_norm_of_random_matrices():
+    rng = np.random.default_rng(2)
+    for n in (5, 40, 300):
+        A = rng.standard_normal((n, n)) @ np.diag(rng.uniform(0, 1, n) ** 3)
+        theta, err, steps = _golub_kahan(A.__matmul__, A.T.__matmul__, n)
+        true = np.linalg.norm(A, 2)
+        assert theta <= true * (1 + 1e-12) and true <= theta + err + 1e-12 * true
+        assert err <= NORM_RTOL * theta and steps <= n
+
+
+def test_verdict_widens_to_marginal_by_the_stated_error():
+    near = 1.0 - 3 * MARGIN  # converges with no error; within the margin once the error is 5 MARGIN
+    exact = LiftedCriteria(near, near, True, True, "triangular")
+    assert exact.monotone_state == exact.asymptotic_state == "converges"
+    loose = LiftedCriteria(near, near, False, False, "symmetric", norm_method="lanczos",
+                           induced_norm_error=5 * MARGIN, spectral_radius_error=5 * MARGIN)
+    assert loose.monotone_state == loose.asymptotic_state == "marginal"
+    huge = LiftedCriteria(0.5, 0.5, False, False, "symmetric", induced_norm_error=2.0)
+    assert huge.monotone_state == "marginal"
+
+
+def test_bad_method_and_trial_length():
+    from workbench.exceptions import ChoiceError, DimensionError
+
+    with pytest.raises(ChoiceError, match="method"):
+        lifted_criteria(np.eye(3), np.eye(3), method="arpack")
+    G = np.eye(2 * N_LONG)
+    with pytest.raises(DimensionError, match="N = 7"):
+        lifted_criteria(G, G, N=7)
