@@ -133,7 +133,7 @@ def _rel(a, b) -> float:
 def ratios(quick: bool) -> list[dict]:
     """Issue 14's rows: building G, lifted.response, Plant.simulate (see the module docstring)."""
     rows = []
-    rounds = 3 if quick else 7
+    rounds = 3 if quick else 9
     # --- building G: block_toeplitz on precomputed Markov parameters / scipy.linalg.toeplitz, same column
     N = 4000 if quick else 8000
     r = PLANT.relative_degree
@@ -157,7 +157,7 @@ def ratios(quick: bool) -> list[dict]:
     u = np.random.default_rng(0).standard_normal((N, 1))
     lifted = wb.lift(PLANT, N)
     A, B, C, D = (np.ascontiguousarray(m) for m in (PLANT.A, PLANT.B, PLANT.C, PLANT.D))
-    t_ours, t_yard = cpu_times([lambda: lifted.response(u), lambda: yard_trial(A, B, C, D, u, r)], rounds)
+    t_ours, t_yard = cpu_times([lambda: lifted.response(u), lambda: yard_trial(A, B, C, D, u, r)], rounds, 0.1)
     acc = _rel(lifted.response(u), yard_trial(A, B, C, D, u, r))
     rows.append({
         "target": f"lifted.response(u) / compiled simulation, N = {N:.0e}",
@@ -170,7 +170,7 @@ def ratios(quick: bool) -> list[dict]:
     u2 = np.random.default_rng(1).standard_normal((N, 2))
     A, B, C, D = (np.ascontiguousarray(m) for m in (P2.A, P2.B, P2.C, P2.D))
     x0 = np.zeros(P2.nx)
-    t_ours, t_yard = cpu_times([lambda: P2.simulate(u2), lambda: yard_sim(A, B, C, D, u2, x0)], rounds)
+    t_ours, t_yard = cpu_times([lambda: P2.simulate(u2), lambda: yard_sim(A, B, C, D, u2, x0)], rounds, 0.1)
     res, (Xy, yy) = P2.simulate(u2), yard_sim(A, B, C, D, u2, x0)
     rows.append({
         "target": f"Plant.simulate MIMO 2x2 / compiled simulation, N = {N:.0e}",

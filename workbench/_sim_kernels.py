@@ -32,7 +32,7 @@ import numpy as np
 from . import _jit
 
 __all__ = [
-    "COMPILED_MIN_SAMPLES", "markov", "markov_reference", "simulate", "simulate_reference", "trial_adjoint",
+    "COMPILED_MIN_SAMPLES", "finite_signal", "markov", "markov_reference", "simulate", "simulate_reference", "trial_adjoint",
     "trial_output", "use_compiled",
 ]
 
@@ -213,6 +213,28 @@ def markov_reference(A, B, C, D, n: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- entry points
+def finite_signal(value, width: int, n: int | None = None) -> np.ndarray | None:
+    """``value`` itself (as ``(n, width)``, a 1-D array taken as one column) when it is already a float64
+    array of that shape with finite entries, else ``None``: the caller then validates it the usual way
+    (``as_trial_signal`` / ``as_real_array``, which copy and name the problem).
+
+    The loops only read their input, so a long signal need not be copied: at N = 1e5 the copy costs more
+    than the compiled loop itself (fresh pages, one fault each). The entries are finite exactly when
+    their sum is not NaN or infinite, unless the sum overflows, and then the caller's check decides.
+    """
+    if type(value) is not np.ndarray or value.dtype != np.float64:
+        return None
+    if value.ndim == 1 and width == 1:
+        value = value[:, None]
+    if value.ndim != 2 or value.shape[1] != width or (n is not None and value.shape[0] != n):
+        return None
+    with np.errstate(over="ignore", invalid="ignore"):  # inf - inf or an overflow: the caller's check decides
+        total = np.add.reduce(value, axis=None)
+    if not np.isfinite(total):
+        return None
+    return value
+
+
 def _c(a: np.ndarray) -> np.ndarray:
     """C-contiguous, writeable float64: one compiled signature per kernel (numba types a read-only array,
     such as a plant's matrices, apart and would compile the kernel again for it)."""

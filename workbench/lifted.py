@@ -94,6 +94,13 @@ def block_toeplitz(h: np.ndarray, N: int, shift: int, first: int | None = None) 
     return out.reshape(N * p, N * q)
 
 
+def _trial_signal(owner: str, name: str, value, N: int, width: int) -> np.ndarray:
+    """``as_trial_signal``, without its copy when ``value`` is already a finite float64 ``(N, width)``
+    array (the products only read it; see ``_sim_kernels.finite_signal``)."""
+    ready = _sim_kernels.finite_signal(value, width, N)
+    return ready if ready is not None else as_trial_signal(owner, name, value, N, width)
+
+
 @dataclass(frozen=True, eq=False)
 class LiftedSystem:
     """A sampled plant over one trial: ``y = G u + d`` (see the module docstring).
@@ -206,7 +213,7 @@ class LiftedSystem:
 
     def apply(self, u) -> np.ndarray:
         r""":math:`G \mathbf u` as an ``(N, ny)`` signal (zero initial state)."""
-        u = as_trial_signal("LiftedSystem.apply", "u", u, self.N, self.nu)
+        u = _trial_signal("LiftedSystem.apply", "u", u, self.N, self.nu)
         if self._use_dense():
             return unvec(self.G @ vec(u), self.ny)
         p = self.plant
@@ -220,7 +227,7 @@ class LiftedSystem:
         :math:`(G^T e)(l) = B^T \lambda(l) + D^T e(l - r)` from :math:`\lambda(N + r - 1) = 0`
         (:mod:`workbench._sim_kernels`).
         """
-        e = as_trial_signal("LiftedSystem.apply_adjoint", "e", e, self.N, self.ny)
+        e = _trial_signal("LiftedSystem.apply_adjoint", "e", e, self.N, self.ny)
         if self._use_dense():
             return unvec(self.G.T @ vec(e), self.nu)
         p = self.plant
@@ -232,7 +239,7 @@ class LiftedSystem:
 
         ``w`` is a state disturbance of shape ``(N, nx)`` added to :math:`x(i+1)`.
         """
-        u = as_trial_signal("LiftedSystem.response", "u", u, self.N, self.nu)
+        u = _trial_signal("LiftedSystem.response", "u", u, self.N, self.nu)
         p = self.plant
         if w is not None:
             w = as_real_array("LiftedSystem.response", "w", w)

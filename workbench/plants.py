@@ -556,10 +556,14 @@ class Plant:
         """
         self.require_discrete("simulate")
         owner = self._label() + ".simulate"
-        u = as_real_array(owner, "u", u)
-        if u.ndim == 1 and self.nu == 1:
-            u = u[:, None]
-        check_shape(owner, "u", u, (None, self.nu))
+        ready = _sim_kernels.finite_signal(u, self.nu)  # a long signal is read, not copied
+        if ready is None:
+            u = as_real_array(owner, "u", u)
+            if u.ndim == 1 and self.nu == 1:
+                u = u[:, None]
+            check_shape(owner, "u", u, (None, self.nu))
+        else:
+            u = ready
         n = u.shape[0]
         x = np.zeros(self.nx) if x0 is None else as_real_array(owner, "x0", x0).reshape(-1)
         check_shape(owner, "x0", x, (self.nx,))

@@ -258,3 +258,24 @@ def test_read_only_inputs_share_the_compiled_signature(monkeypatch):
     np.testing.assert_array_equal(a.y, b.y)
     assert len(_sim_kernels._simulate_kernel.compile().signatures) == 1
     assert not frozen.flags.writeable  # the caller's array is left as it was
+
+
+def test_uncopied_signals_are_still_checked():
+    """A float64 array is read without a copy; NaN and inf are still refused with the usual errors, and a
+    finite signal whose sum overflows is accepted (the full check decides)."""
+    from workbench.exceptions import NonFiniteError
+
+    p = Plant.from_ss([[0.5]], [[1.0]], [[1.0]], dt=1.0)
+    for bad in (np.array([1.0, np.nan]), np.array([[np.inf], [0.0]]), np.array([np.inf, -np.inf])):
+        assert _sim_kernels.finite_signal(bad, 1) is None
+        with pytest.raises(NonFiniteError, match=r"\bu\b"):
+            p.simulate(bad)
+        with pytest.raises(NonFiniteError, match=r"\bu\b"):
+            lift(p, bad.shape[0]).apply(bad)
+    big = np.array([1e308, 1e308, 0.0])
+    assert _sim_kernels.finite_signal(big, 1) is None
+    np.testing.assert_array_equal(p.simulate(big).y[:, 0], [0.0, 1e308, 1.5e308])
+    u = np.arange(6.0)
+    assert _sim_kernels.finite_signal(u, 1).base is u  # a view, not a copy
+    assert _sim_kernels.finite_signal(u, 2) is None and _sim_kernels.finite_signal(u.reshape(3, 2), 2, 4) is None
+    assert _sim_kernels.finite_signal(u.astype(np.float32), 1) is None
