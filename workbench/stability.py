@@ -13,7 +13,7 @@ Three families of criteria.
    stays parallel to :math:`G`, and the criterion becomes
    :math:`\| \lambda_1 \|_\infty = \sup_\omega |1 - H G| < 1` (eqs. (11)-(15)); with one output both
    forms coincide. :func:`learning_criterion` computes it exactly (an H-infinity norm, by SLICOT's
-   ``AB13DD`` through python-control and slycot) or on a dense grid refined at the peak.
+   ``AB13DD`` through slycot, on state-space matrices built with numpy) or on a dense grid refined at the peak.
 
    With a robustness filter, :math:`u_{k+1} = Q(u_k + H e_k)`, the input obeys
    :math:`U_{k+1} = Q(1 - H G) U_k + Q H (R - D)` and the criterion becomes
@@ -270,13 +270,100 @@ def _blkdiag(mats):
     return sla.block_diag(*mats)
 
 
+#: A state-space realisation ``(A, B, C, D)`` as numpy arrays (the exact criterion's systems).
+_SS = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _ss_series(first: _SS, second: _SS) -> _SS:
+    r"""``second * first`` (``first`` acts first): :math:`A = \begin{pmatrix} A_1 & 0 \\ B_2 C_1 & A_2 \end{pmatrix}`,
+    :math:`B = (B_1; B_2 D_1)`, :math:`C = (D_2 C_1, C_2)`, :math:`D = D_2 D_1`."""
+    A1, B1, C1, D1 = first
+    A2, B2, C2, D2 = second
+    n1, n2 = A1.shape[0], A2.shape[0]
+    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ C1, A2]])
+    return A, np.vstack([B1, B2 @ D1]), np.hstack([D2 @ C1, C2]), D2 @ D1
+
+
+def _ss_diag(systems: list[_SS]) -> _SS:
+    """Block-diagonal (``append``): inputs and outputs of the systems side by side."""
+    import scipy.linalg as sla
+
+    return tuple(sla.block_diag(*[s[k] for s in systems]) for k in range(4))  # type: ignore[return-value]
+
+
+def _ss_delay(lead: int, width: int) -> _SS:
+    r""":math:`z^{-\ell} I_{width}`: a shift register of ``lead`` samples per channel (a static identity at 0)."""
+    if lead == 0:
+        return np.zeros((0, 0)), np.zeros((0, width)), np.zeros((width, 0)), np.eye(width)
+    A = np.eye(lead, k=-1)
+    B = np.zeros((lead, 1))
+    B[0, 0] = 1.0
+    C = np.zeros((1, lead))
+    C[0, -1] = 1.0
+    one = (A, B, C, np.zeros((1, 1)))
+    return one if width == 1 else _ss_diag([one] * width)
+
+
+def _ss_of(p: Plant) -> _SS:
+    return (np.asarray(p.A, float).reshape(p.nx, p.nx), np.asarray(p.B, float).reshape(p.nx, p.nu),
+            np.asarray(p.C, float).reshape(p.ny, p.nx), np.asarray(p.D, float).reshape(p.ny, p.nu))
+
+
+def _criterion_matrices(plant: Plant, rows: list[LearningFilter], form: str, Q: LearningFilter | None = None) -> _SS:
+    r"""The state-space matrices of the causal :math:`z^{-\ell}(1 - H G)` (or :math:`z^{-\ell}(I - G H)`, with ``Q``
+    the causal :math:`z^{-\ell - \ell_Q} Q (1 - H G)`), built with numpy: the same system as
+    :func:`_criterion_system` (python-control's interconnections), realised the same way up to the order of the
+    states, which leaves the H-infinity norm unchanged."""
+    lead = max(h.lead for h in rows)
+    Hs = []
+    for h in rows:  # z^{-lead_h} H, delayed further so that every row shares z^{-lead}
+        c = _ss_of(h.causal_part())
+        extra = lead - h.lead
+        Hs.append(_ss_series(c, _ss_delay(extra, 1)) if extra else c)
+    if len(Hs) == 1:
+        Hsys = Hs[0]
+    else:  # rows with the same inputs (the plant's outputs) stacked into one multi-output system
+        A, _, C, _ = _ss_diag(Hs)
+        Hsys = A, np.vstack([s[1] for s in Hs]), C, np.vstack([s[3] for s in Hs])
+    Gsys = _ss_of(plant)
+    if form in ("siso", "simo"):
+        loop, n_out = _ss_series(Gsys, Hsys), 1
+    elif Q is None:
+        loop, n_out = _ss_series(Hsys, Gsys), plant.ny
+    else:  # the input map Q (I - H G)
+        loop, n_out = _ss_series(Gsys, Hsys), plant.nu
+    Ad, Bd, Cd, Dd = _ss_delay(lead, n_out)
+    Al, Bl, Cl, Dl = loop
+    A = _ss_diag([(Ad, Bd, Cd, Dd), loop])[0]
+    sys = (A, np.vstack([Bd, Bl]), np.hstack([Cd, -Cl]), Dd - Dl)  # delay - loop
+    if Q is not None:
+        F = _ss_of(Q.forward().causal_part())  # z^{-lead_Q} Q (its forward pass when zero-phase)
+        Fn = F if n_out == 1 else _ss_diag([F] * n_out)
+        for _ in range(2 if Q.zero_phase else 1):
+            sys = _ss_series(sys, Fn)
+    return sys
+
+
+def _hinf_slycot(sys: _SS, dt: float, tol: float = 1e-12) -> tuple[float, float]:
+    """The H-infinity (L-infinity) norm of a discrete system and its peak frequency (rad/s) by SLICOT ``AB13DD``
+    (Bruinsma and Steinbuch's algorithm, with the scaling ``equil='S'`` python-control's ``linfnorm`` uses)."""
+    A, B, C, D = sys
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    if n == 0:  # a static gain (AB13DD takes no empty A)
+        return float(np.linalg.svd(D, compute_uv=False)[0]), 0.0
+    from slycot import ab13dd
+
+    jobd = "Z" if not np.any(D) else "D"
+    gpeak, fpeak = ab13dd("D", "I", "S", jobd, n, m, p, np.asfortranarray(A), np.eye(n, order="F"),
+                          np.asfortranarray(B), np.asfortranarray(C), np.asfortranarray(D), tol)
+    return float(gpeak), float(fpeak) / dt
+
+
 def _criterion_exact(plant: Plant, rows: list[LearningFilter], form: str,
                      Q: LearningFilter | None = None) -> tuple[float, float]:
-    import control as ct
-
-    sys, _ = _criterion_system(plant, rows, form, Q)
-    gpeak, fpeak = ct.linfnorm(sys, tol=1e-12)
-    return float(gpeak), float(fpeak)
+    """``sup`` and its frequency by ``AB13DD`` on the numpy-built :func:`_criterion_matrices` (slycot directly:
+    python-control's objects cost more than the norm itself)."""
+    return _hinf_slycot(_criterion_matrices(plant, rows, form, Q), float(plant.dt))
 
 
 def _criterion_grid(

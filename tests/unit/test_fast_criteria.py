@@ -165,3 +165,77 @@ def test_bad_method_and_trial_length():
     G = np.eye(2 * N_LONG)
     with pytest.raises(DimensionError, match="N = 7"):
         lifted_criteria(G, G, N=7)
+
+
+# --------------------------------------------------------------------------- the exact criterion on slycot
+
+
+def _random_filter(rng, channels: int, dt: float, lead: int):
+    from workbench import LearningFilter
+
+    taps = rng.standard_normal((channels, lead + 3)) * 0.4
+    return LearningFilter.from_fir(taps, lead=lead, dt=dt, name="random FIR")
+
+
+def _cases():
+    from workbench import LearningFilter
+
+    rng = np.random.default_rng(20)
+    dt = 0.01
+    out = []
+    for k in range(4):  # SISO: FIR with a lead, and an IIR filter
+        G = _stable_plant(rng, order=2 + k % 2, dt=dt)
+        out.append((G, _random_filter(rng, 1, dt, lead=k % 3), None))
+    iir = LearningFilter.from_tf([0.6, -0.2, 0.05], [1.0, -0.3], dt)  # lead 1
+    out.append((_stable_plant(rng, dt=dt), iir, None))
+    out.append((_stable_plant(rng, dt=dt, ny=2), _random_filter(rng, 2, dt, lead=1), None))  # SIMO
+    Gm = _stable_plant(rng, order=3, dt=dt, ny=2, nu=2)  # square MIMO, rows with different leads
+    out.append((Gm, [_random_filter(rng, 2, dt, lead=1), _random_filter(rng, 2, dt, lead=2)], None))
+    for zero_phase in (False, True):  # with a robustness filter
+        out.append((_stable_plant(rng, dt=dt), _random_filter(rng, 1, dt, lead=2),
+                    {"cutoff": 8.0, "order": 2, "zero_phase": zero_phase}))
+    out.append((Gm, [_random_filter(rng, 2, dt, lead=1), _random_filter(rng, 2, dt, lead=1)],
+                {"cutoff": 10.0, "order": 2}))
+    return out
+
+
+@pytest.mark.parametrize("case", range(10))
+def test_exact_criterion_on_slycot_equals_python_control_linfnorm(case):
+    import control as ct
+
+    from workbench.stability import (
+        _as_rows,
+        _check_pair,
+        _criterion_exact,
+        _criterion_system,
+        _q_of,
+        criterion_response,
+        learning_criterion,
+    )
+
+    plant, H, q = _cases()[case]
+    rows = _as_rows(H)
+    form = _check_pair(plant, rows)
+    Q = _q_of(plant, q)
+    ours, w_ours = _criterion_exact(plant, rows, form, Q)
+    sys, _ = _criterion_system(plant, rows, form, Q)
+    ref, w_ref = ct.linfnorm(sys, tol=1e-12)
+    assert ours == pytest.approx(ref, rel=1e-9)
+    # the peaks may differ where two are equal: compare the function's values there, not the frequencies
+    f = criterion_response(plant, rows, [w_ours, w_ref], q)
+    assert f[0] == pytest.approx(ours, rel=1e-8) and f[1] == pytest.approx(ref, rel=1e-8)
+    # and the public function, against its grid cross-check (the grid never exceeds the true supremum)
+    exact = learning_criterion(plant, H, q_filter=q)
+    grid = learning_criterion(plant, H, method="grid", q_filter=q)
+    assert exact.value == pytest.approx(ours, rel=1e-12)
+    assert grid.value <= exact.value * (1 + 1e-9) and grid.value == pytest.approx(exact.value, rel=1e-6)
+
+
+def test_exact_criterion_of_a_static_loop():
+    """No states at all (a static plant, a one-tap causal filter): the norm is the gain, no AB13DD call."""
+    from workbench import LearningFilter, learning_criterion
+
+    G = Plant(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[0.5]]), 0.01)
+    H = LearningFilter.from_fir([[1.2]], lead=0, dt=0.01)
+    res = learning_criterion(G, H)
+    assert res.value == pytest.approx(abs(1 - 0.6), rel=1e-14) and res.frequency == 0.0
