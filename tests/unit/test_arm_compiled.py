@@ -288,3 +288,18 @@ def test_one_worker_sweep_runs_with_one_blas_thread_and_restores_the_limit():
         assert sweep(blas_threads, [0, 1, 2], workers=1) == [[1] * len(before)] * 3
         assert blas_threads(None) == before  # this process gets its threads back
         assert sweep(blas_threads, [0], workers=2) == [before]  # one point alone keeps its BLAS threads
+
+
+def test_coupled_linearisations_share_one_jacobian_function():
+    arm = TwoLinkArm.suzuki()
+    T = 0.012
+    Kp, Kv = arm.design_gains(T)
+    qs = ([0.3, 1.2], [-0.4, 2.0])
+    first = [arm.linearise_coupled(q, T, Kp, Kv) for q in qs]  # the second reuses the first's Jacobian Function
+    assert len(arm._linearisations) == 1
+    for q, got in zip(qs, first, strict=True):
+        fresh = TwoLinkArm.suzuki().linearise_coupled(q, T, Kp, Kv)
+        for g, f in zip(got, fresh, strict=True):
+            np.testing.assert_array_equal(g.A, f.A)
+            np.testing.assert_array_equal(g.B, f.B)
+    assert not np.allclose(first[0][0].A, first[1][0].A)  # the configurations differ: a real check

@@ -232,6 +232,7 @@ class TwoLinkArm:
         self._steps: dict[tuple, ca.Function] = {}
         self._trials: dict[tuple, ca.Function] = {}
         self._compiled: dict[tuple, CompiledRK4Trial | None] = {}
+        self._linearisations: dict[ca.Function, ca.Function] = {}
         self._cache: dict[str, NonlinearPlant] = {}
 
     @classmethod
@@ -526,9 +527,12 @@ class TwoLinkArm:
         if self.params.gravity:
             raise ArgumentError(f"{owner}: with gravity, rest at q is not an equilibrium of the servo (U = Kp q)")
         step = self.servo_step(T, Kp, Kv)
-        x = ca.SX.sym("x", 6)
-        u = ca.SX.sym("U", 2)
-        jac = ca.Function("step_linearisation", [x, u], [ca.jacobian(step(x, u), x), ca.jacobian(step(x, u), u)])
+        if step not in self._linearisations:  # built once per step: one per configuration cost seconds in a study
+            x = ca.SX.sym("x", 6)
+            u = ca.SX.sym("U", 2)
+            self._linearisations[step] = ca.Function(
+                "step_linearisation", [x, u], [ca.jacobian(step(x, u), x), ca.jacobian(step(x, u), u)])
+        jac = self._linearisations[step]
         x0 = np.concatenate([q, np.zeros(4)])
         A, B = (np.asarray(m) for m in jac(x0, Kp * q))
         out = []
