@@ -239,3 +239,53 @@ def test_exact_criterion_of_a_static_loop():
     H = LearningFilter.from_fir([[1.2]], lead=0, dt=0.01)
     res = learning_criterion(G, H)
     assert res.value == pytest.approx(abs(1 - 0.6), rel=1e-14) and res.frequency == 0.0
+
+
+# --------------------------------------------------------------------------- the SOCP filter on Clarabel directly
+
+
+def _fir_both_ways(monkeypatch, *args, **kwargs):
+    import workbench.operators.optimal_filter as of
+
+    direct = of.optimal_fir(*args, **kwargs)
+    monkeypatch.setattr(of, "DIRECT_CLARABEL", False)
+    via_cvxpy = of.optimal_fir(*args, **kwargs)
+    monkeypatch.setattr(of, "DIRECT_CLARABEL", True)
+    return direct, via_cvxpy
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_optimal_fir_on_clarabel_directly_equals_the_cvxpy_path(monkeypatch, seed):
+    rng = np.random.default_rng(30 + seed)
+    plant = _stable_plant(rng, order=3, dt=0.01)
+    options = {} if seed != 2 else {"uncertainty": 0.1, "plants": (_stable_plant(rng, order=3, dt=0.01),),
+                                    "hf_bound": (200.0, 50.0)}
+    direct, ref = _fir_both_ways(monkeypatch, plant, 6, 1 + seed % 2, n_grid=256, **options)
+    tol = 1e-6 * max(1.0, abs(ref.objective))  # both solve the same SOCP: equal to the solver's tolerance
+    assert direct.objective == pytest.approx(ref.objective, abs=tol)
+    assert direct.status == "optimal" and ref.status == "optimal"
+    # the same certificate (our KKT check of each answer) is small for both
+    assert direct.certificate.max_residual < 1e-5 and ref.certificate.max_residual < 1e-5
+    assert direct.iterations >= 1 and direct.criterion.value == pytest.approx(ref.criterion.value, rel=1e-5, abs=1e-7)
+    np.testing.assert_array_equal(direct.working_frequencies.size > 0, True)
+
+
+def test_optimal_filter_design_without_cvxpy_import():
+    """The default design (Clarabel) runs without importing cvxpy or python-control (a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from workbench import OptimalFilter, lift, Plant;"
+            "p = Plant.from_tf([0.2], [1.0, -0.8], 0.01); OptimalFilter(6, 1, n_grid=128).design(lift(p, 50));"
+            "print('cvxpy' in sys.modules, 'control' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_clarabel_option_that_is_no_setting_is_refused():
+    from workbench.exceptions import SolverFailure
+    from workbench.operators.optimal_filter import optimal_fir
+
+    plant = Plant.from_tf([0.2], [1.0, -0.8], 0.01)
+    with pytest.raises(SolverFailure, match="no Clarabel setting"):
+        optimal_fir(plant, 4, 1, n_grid=64, solver_options={"eps_abs": 1e-9})

@@ -12,8 +12,9 @@ al. (eq. (15); eq. (9) with one output),
    \quad \text{for every grid frequency } \omega_i \in [0, \pi/T].
 
 :math:`H G` is affine in the taps, so each grid point is one second-order cone
-:math:`\|(\mathrm{Re}, \mathrm{Im})(1 - H G)\|_2 \le t` (solved with cvxpy, Clarabel by default, by an
-exchange method over the grid that ends at the whole-grid optimum; see :func:`optimal_fir`).
+:math:`\|(\mathrm{Re}, \mathrm{Im})(1 - H G)\|_2 \le t` (solved by Clarabel called directly on the assembled cone
+matrices by default, any other cone solver through cvxpy, by an exchange method over the grid that ends at the
+whole-grid optimum; see :func:`optimal_fir`).
 Options keep it an SOCP:
 
 - ``plants``: more plants sharing ``t`` (min-max over a plant set);
@@ -72,6 +73,16 @@ EXCHANGE_TOL = 1e-9
 #: At most this many SOCPs in the exchange method.
 MAX_EXCHANGES = 50
 
+#: Solve with Clarabel's own interface on the assembled cone matrices (no cvxpy compile) when the solver is
+#: ``"CLARABEL"``; False sends every solve through cvxpy (the reference the tests compare with).
+DIRECT_CLARABEL = True
+#: Clarabel's statuses in cvxpy's vocabulary (as cvxpy's Clarabel interface maps them).
+_CLARABEL_STATUS = {
+    "Solved": "optimal", "AlmostSolved": "optimal_inaccurate", "PrimalInfeasible": "infeasible",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate", "DualInfeasible": "unbounded",
+    "AlmostDualInfeasible": "unbounded_inaccurate", "MaxIterations": "user_limit", "MaxTime": "user_limit",
+}
+
 #: ``uncertainty`` of :func:`optimal_fir`: a weight, a function of the frequencies, or None.
 Uncertainty = float | Callable[[np.ndarray], np.ndarray] | None
 
@@ -104,11 +115,11 @@ class OptimalFirResult:
     frequencies : ndarray
         The design grid (rad/s), from 0 to :math:`\pi/T`.
     status : str
-        cvxpy's status (``"optimal"`` or ``"optimal_inaccurate"``).
+        The solve's status in cvxpy's words (``"optimal"`` or ``"optimal_inaccurate"``; Clarabel's mapped alike).
     certificate : SOCPCertificate
         Our KKT check of the solver's answer.
     solve_time : float
-        Wall time of ``Problem.solve`` (s), cvxpy's compilation included, summed over the SOCPs.
+        Wall time of the solves (s), summed over the SOCPs: Clarabel's, or ``Problem.solve`` with cvxpy's compilation.
     working_frequencies : ndarray
         The grid points whose cones the last SOCP held (all of ``frequencies`` without exchange).
     iterations : int
@@ -176,16 +187,30 @@ def _check_options(owner: str, n_causal, n_noncausal, plants, uncertainty, hf_bo
             raise DimensionError(f"{owner}: hf_bound must be a pair (w_from [rad/s], bound); got {hf_bound!r}")
         hf_bound = (_nonneg_float(owner, "hf_bound[0] (w_from)", hf_bound[0]),
                     _nonneg_float(owner, "hf_bound[1] (bound)", hf_bound[1]))
-    import cvxpy as cp
-
     if not isinstance(solver, str):
         raise ArgumentTypeError(f"{owner}: solver must be the name of a cvxpy solver (a str); got {type(solver).__name__}")
-    if solver.upper() not in cp.installed_solvers():
-        raise SolverFailure(f"{owner}: solver must be the name of an installed cvxpy solver {cp.installed_solvers()};"
+    if solver.upper() == "CLARABEL" and DIRECT_CLARABEL and _clarabel_available():
+        pass  # solved by Clarabel directly: no cvxpy import (see _GridSOCP.solve)
+    elif solver.upper() not in _cvxpy_solvers():
+        raise SolverFailure(f"{owner}: solver must be the name of an installed cvxpy solver {_cvxpy_solvers()};"
                             f" got {solver!r}")
     if solver_options is not None and not isinstance(solver_options, Mapping):
         raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
     return n_c, n_nc, plants, uncertainty, hf_bound, n_grid, solver.upper(), dict(solver_options or {})
+
+
+def _clarabel_available() -> bool:
+    try:
+        import clarabel  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _cvxpy_solvers() -> list[str]:
+    import cvxpy as cp
+
+    return cp.installed_solvers()
 
 
 def _check_plant(owner: str, what: str, p: Plant, ref: Plant | None = None) -> None:
@@ -304,9 +329,11 @@ def optimal_fir(
     n_grid : int
         About how many grid frequencies (half linear, half logarithmic; see :func:`design_grid`).
     solver : str
-        A cvxpy solver name that handles second-order cones (Clarabel, SCS, ...).
+        ``"CLARABEL"`` (default: Clarabel's own interface, no cvxpy) or another cvxpy solver name that handles
+        second-order cones (SCS, ...), solved through cvxpy.
     solver_options : mapping, optional
-        Passed to ``Problem.solve`` (e.g. ``{"eps_abs": 1e-9}`` for SCS).
+        Clarabel's settings (``DefaultSettings`` attributes, e.g. ``{"tol_gap_rel": 1e-10}``), or for another solver
+        passed to ``Problem.solve`` (e.g. ``{"eps_abs": 1e-9}`` for SCS).
     exchange : bool
         Solve by the exchange method (default): start from a subset of the grid, add the grid points
         whose cones the answer violates (local maxima), re-solve, until none is violated by more than
@@ -462,15 +489,80 @@ class _GridSOCP:
     def solve(self, work: np.ndarray, solver: str, options: dict, owner: str):
         """The SOCP over the cones at the grid points ``work``: ``(status, y, duals of every cone, seconds)``.
 
-        Cones left out get zero duals; their slacks ``s`` the least feasible value ``|HG|``.
+        Cones left out get zero duals; their slacks ``s`` the least feasible value ``|HG|``. Clarabel by default
+        directly on the assembled cones (:meth:`_solve_clarabel`), any other solver through cvxpy.
         """
-        import cvxpy as cp
-
         sub = [(k, np.flatnonzero(work[c.freq])) for k, c in enumerate(self.cones)]
         sub = [(k, r) for k, r in sub if r.size]
         s_used = np.concatenate([p * self.m + np.flatnonzero(work) for p in range(self.n_plants)]) if self.n_s else []
         embed = sp.block_diag([sp.eye(1), sp.csr_matrix(self.Q), sp.eye(self.n_s, format="csc")[:, s_used]],
                               format="csr")  # y = embed @ y_reduced
+        if solver == "CLARABEL" and DIRECT_CLARABEL and _clarabel_available():
+            status, y, duals, seconds = self._solve_clarabel(sub, embed, options, owner)
+        else:
+            status, y, duals, seconds = self._solve_cvxpy(sub, embed, solver, options, owner)
+        if self.n_s:
+            for p, Ap in enumerate(self.A):
+                s_p = y[1 + self.n_x + p * self.m: 1 + self.n_x + (p + 1) * self.m]
+                s_p[~work] = np.abs(Ap[~work] @ y[self.slices["taps"]])
+        return status, y, duals, seconds
+
+    def _solve_clarabel(self, sub, embed, options: dict, owner: str):
+        r"""The SOCP in Clarabel's standard form :math:`\min c^T y` s.t. :math:`A y + s = b`, :math:`s \in K`: each grid
+        cone :math:`(u, v) = W y + w_0` becomes the rows :math:`A = -W`, :math:`b = w_0` of one second-order cone
+        (Goulart and Chen, *Clarabel: an interior-point solver for conic programs with quadratic objectives*, 2024).
+        Its duals :math:`z` satisfy :math:`c = W^T z` (with :math:`P = 0`), the convention of :func:`_kkt`."""
+        import clarabel
+
+        blocks, b_parts, cones = [], [], []
+        for k, r in sub:
+            c = self.cones[k]
+            W = [c.U[r] @ embed] + [V[r] @ embed for V in c.V]  # each (|r|, n_red)
+            w0 = [c.u0[r]] + [b[r] for b in c.v0]
+            d = len(W)
+            # interleave so that the d rows of each grid point's cone are contiguous
+            stacked = sp.vstack(W, format="csr")
+            order = (np.arange(r.size)[:, None] + r.size * np.arange(d)[None, :]).reshape(-1)
+            blocks.append(stacked[order])
+            b_parts.append(np.stack(w0, axis=1).reshape(-1))
+            cones += [clarabel.SecondOrderConeT(d)] * r.size
+        A = (-sp.vstack(blocks, format="csc")).tocsc()
+        b = np.concatenate(b_parts)
+        n_red = embed.shape[1]
+        q = np.zeros(n_red)
+        q[0] = 1.0
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        for key, value in options.items():
+            if not hasattr(settings, key):
+                raise SolverFailure(f"{owner}: solver_options key {key!r} is no Clarabel setting")
+            setattr(settings, key, value)
+        t0 = time.perf_counter()
+        try:
+            sol = clarabel.DefaultSolver(sp.csc_matrix((n_red, n_red)), q, A, b, cones, settings).solve()
+        except Exception as exc:  # noqa: BLE001 - Clarabel raises its own panics as plain exceptions
+            raise SolverFailure(f"{owner}: solver CLARABEL failed on the SOCP ({exc})") from exc
+        seconds = time.perf_counter() - t0
+        status = _CLARABEL_STATUS.get(str(sol.status).split(".")[-1], "solver_error")
+        if status not in ("optimal", "optimal_inaccurate"):
+            check_status(owner, status, "CLARABEL", "SOCP")
+            raise SolverFailure(f"{owner}: solver CLARABEL returned status {status!r} without a solution")
+        y = embed @ np.asarray(sol.x, dtype=float)
+        z = np.asarray(sol.z, dtype=float)
+        duals = [(np.zeros(c.freq.size), np.zeros((len(c.V), c.freq.size))) for c in self.cones]
+        at = 0
+        for k, r in sub:
+            d = 1 + len(self.cones[k].V)
+            zk = z[at:at + d * r.size].reshape(r.size, d)
+            at += d * r.size
+            duals[k][0][r] = zk[:, 0]
+            duals[k][1][:, r] = zk[:, 1:].T
+        return status, y, duals, seconds
+
+    def _solve_cvxpy(self, sub, embed, solver: str, options: dict, owner: str):
+        """The SOCP through cvxpy (any installed cone solver; the reference of the direct Clarabel path)."""
+        import cvxpy as cp
+
         y_red = cp.Variable(embed.shape[1])
         cons = [cp.SOC((c.U[r] @ embed) @ y_red + c.u0[r],
                        cp.vstack([(V[r] @ embed) @ y_red + b[r] for V, b in zip(c.V, c.v0, strict=True)]), axis=0)
@@ -486,10 +578,6 @@ class _GridSOCP:
             check_status(owner, prob.status, solver, "SOCP")
             raise SolverFailure(f"{owner}: solver {solver} returned status {prob.status!r} without a solution")
         y = embed @ np.asarray(y_red.value, dtype=float)
-        if self.n_s:
-            for p, Ap in enumerate(self.A):
-                s_p = y[1 + self.n_x + p * self.m: 1 + self.n_x + (p + 1) * self.m]
-                s_p[~work] = np.abs(Ap[~work] @ y[self.slices["taps"]])
         duals = [(np.zeros(c.freq.size), np.zeros((len(c.V), c.freq.size))) for c in self.cones]
         for (k, r), con in zip(sub, cons, strict=True):
             duals[k][0][r] = np.asarray(con.dual_value[0]).reshape(-1)
