@@ -233,7 +233,8 @@ def ratios(quick: bool = False) -> list[dict]:
                          unit="x", detail=f"ours {ours:.4g} s ({op.backend_}), PIQP direct update+solve"
                                           f" {p_later:.4g} s; medians of trials 2..{TRIALS}; {acc}"))
         rows.append(dict(target=f"constrained first/later trial {n}", measured=first / ours, limit=1.5, unit="x",
-                         detail=f"first {first:.4g} s (PIQP setup included), later {ours:.4g} s (median)"))
+                         detail=f"first {first:.4g} s, later {ours:.4g} s (median); PIQP is set up at design"
+                                f" ({op.setup_time_:.3g} s, not in either)"))
         rows.append(dict(target=f"constrained trial ours/clarabel direct {n}", measured=ours / c_later,
                          limit=float("nan"), unit="x",
                          detail=f"ours {ours:.4g} s, clarabel direct update+solve {c_later:.4g} s (defaults)"))

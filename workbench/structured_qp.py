@@ -15,7 +15,7 @@ convention of :mod:`workbench.convex`. The sparse state-space programme of
 KKT system in :math:`O(N n^3)` (AMD ordering) without forming anything dense. :class:`PIQPProgramme` maps
 the programme once: :math:`P` and the dynamics :math:`A_{eq} z = 0` as they are, bounds on single
 variables (the input bounds) to :math:`x_l, x_u`, every other constraint row to :math:`G`; the solver is set
-up at the first trial and only ``update``\ d (the linear term and the bounds) on later ones. The solution
+up when the programme is built (at design) and only ``update``\ d (the linear term and the bounds) per trial. The solution
 carries the multipliers in :mod:`workbench.convex`'s format, so :func:`~workbench.convex.kkt_certificate`
 checks it with the same arithmetic as the cvxpy path.
 """
@@ -80,8 +80,8 @@ class PIQPProgramme(ProgrammeChecks):
     scaling of the data by :math:`\\sigma` (:meth:`~workbench.convex.ProgrammeChecks.scale_of`), the same
     statuses and errors (``InfeasibleError`` naming the families in conflict, checked against a feasible
     point; ``SolverFailure`` naming PIQP's status; ``InaccurateSolutionWarning`` when the iteration limit
-    stops a solve whose certificate is below :data:`INACCURATE_TOLERANCE`), ``build_time`` and
-    ``compile_time`` (the first solve, setup included).
+    stops a solve whose certificate is below :data:`INACCURATE_TOLERANCE`), ``build_time`` (PIQP's setup
+    included) and ``compile_time`` (the first solve).
 
     Parameters
     ----------
@@ -123,6 +123,22 @@ class PIQPProgramme(ProgrammeChecks):
         self._G = sp.csc_matrix(sp.vstack(blocks, format="csr")) if blocks else None
         self._m_G = m
         self._solver = None
+        # PIQP's setup (its ordering and symbolic factorisation: 2.4 s of a 4 s solve at N = 1e5) here, with the
+        # families' sides at zero offset (the same finite pattern as every trial's) and c = 0: every trial, the
+        # first included, is then an update and a solve
+        placeholder = {"c": np.zeros(n), "h_l": np.full(m, -np.inf), "h_u": np.full(m, np.inf), "x_l": None,
+                       "x_u": None}
+        for fam, rows, off in self._rows:
+            placeholder["h_l"][off:off + rows.size] = fam.lower[rows]
+            placeholder["h_u"][off:off + rows.size] = fam.upper[rows]
+        if self._box is not None:
+            fam, cols = self._box
+            placeholder["x_l"], placeholder["x_u"] = np.full(n, -np.inf), np.full(n, np.inf)
+            placeholder["x_l"][cols], placeholder["x_u"][cols] = fam.lower, fam.upper
+        try:
+            self._setup(placeholder)
+        except Exception as exc:  # noqa: BLE001 - PIQP raises ValueError/RuntimeError on bad data
+            raise SolverFailure(f"PIQP could not set up the {qp.formulation} programme: {exc}") from exc
         self.build_time = time.perf_counter() - t0
         self.compile_time: float | None = None
 
@@ -175,26 +191,21 @@ class PIQPProgramme(ProgrammeChecks):
         return sigma, data
 
     def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
-        r"""Set up (first trial) or update PIQP with the data of ``(u_k, e_k)`` scaled by :math:`\sigma`, solve,
+        r"""Update PIQP (set up at construction) with the data of ``(u_k, e_k)`` scaled by :math:`\sigma`, solve,
         check the status and return the :class:`~workbench.convex.Solution` (:math:`z = \sigma \hat z`, the
         multipliers :math:`\sigma \hat\lambda`, as in :meth:`~workbench.convex.ConvexProgramme.solve`)."""
         t0 = time.perf_counter()
         qp = self.qp
         sigma, d = self._data(u, e)
         self.scale_ = sigma
-        first = self._solver is None
-        G, h_l, h_u = (self._G, d["h_l"], d["h_u"]) if self._m_G else (None, None, None)
+        first = self.compile_time is None
         try:
-            if first:
-                solver = self._piqp.SparseSolver()
-                for key, value in self._settings.items():
-                    setattr(solver.settings, key, value)
-                solver.setup(self._P, d["c"], self._A, self._b, G, h_l, h_u, d["x_l"], d["x_u"])
-                self._solver = solver
+            if self._solver is None:  # a failed update left no solver
+                self._setup(d)
             else:
                 kw = {"c": d["c"]}
                 if self._m_G:
-                    kw.update(h_l=h_l, h_u=h_u)
+                    kw.update(h_l=d["h_l"], h_u=d["h_u"])
                 if self._box is not None:
                     kw.update(x_l=d["x_l"], x_u=d["x_u"])
                 self._solver.update(**kw)
@@ -202,7 +213,7 @@ class PIQPProgramme(ProgrammeChecks):
             raw = self._solver.solve()
             solver_time = time.perf_counter() - t1
         except Exception as exc:  # noqa: BLE001 - PIQP raises ValueError/RuntimeError on bad data
-            self._solver = None if first else self._solver
+            self._solver = None
             raise SolverFailure(f"PIQP failed on the {qp.formulation} programme: {exc}") from exc
         name = raw.name
         res = self._solver.result
@@ -221,6 +232,15 @@ class PIQPProgramme(ProgrammeChecks):
         if first:
             self.compile_time = wall
         return Solution(qp, u, e, z, nu, mult, status, wall, solver_time)
+
+    def _setup(self, d: dict[str, np.ndarray | None]) -> None:
+        """A new PIQP sparse solver with the settings, the matrices and the vectors ``d``."""
+        solver = self._piqp.SparseSolver()
+        for key, value in self._settings.items():
+            setattr(solver.settings, key, value)
+        G, h_l, h_u = (self._G, d["h_l"], d["h_u"]) if self._m_G else (None, None, None)
+        solver.setup(self._P, d["c"], self._A, self._b, G, h_l, h_u, d["x_l"], d["x_u"])
+        self._solver = solver
 
     def _multipliers(self, res, sigma: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """PIQP's inequality multipliers as ``{family: (lambda_lower, lambda_upper)}`` over each family's rows."""
