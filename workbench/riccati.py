@@ -27,18 +27,22 @@ with :math:`Q^{xx}_t = C^T Q_i C` (:math:`t \ge r`), :math:`N_t = C^T Q_t D`,
     P_t = Q^{xx}_t + A_t^T P_{t+1} A_t + H^{vx\,T}_t K_t,
 
 which depends on the weights only: :meth:`RiccatiSweep.__init__` factors it once (``O(N n^3)``,
-each :math:`H^{vv}_t` by Cholesky). Each trial is then one backward sweep for the feed-forward term,
+each :math:`H^{vv}_t` by Cholesky). In closed-loop form, with :math:`A^{cl}_t = A_t + B_t K_t`, each
+trial is then one backward sweep for the feed-forward term,
 
 .. math::
 
-    g^v_t = q^v_t + B_t^T p_{t+1}, \quad k_t = -(H^{vv}_t)^{-1} g^v_t, \quad
-    p_t = q^x_t + A_t^T p_{t+1} + K_t^T g^v_t,
+    k_t = -(H^{vv}_t)^{-1} (q^v_t + B_t^T p_{t+1}), \qquad
+    p_t = A^{cl\,T}_t p_{t+1} + q^x_t + K_t^T q^v_t,
 
-and one forward sweep :math:`v_t = K_t x_t + k_t`, :math:`x_{t+1} = A_t x_t + B_t v_t` (``O(N n^2)``).
+and one forward sweep :math:`v_t = K_t x_t + k_t`, :math:`x_{t+1} = A^{cl}_t x_t + B_t k_t` (``O(N n^2)``;
+the data terms :math:`(H^{vv}_t)^{-1} B_t^T`, :math:`(H^{vv}_t)^{-1} D^T Q_t`, :math:`(H^{vv}_t)^{-1} S_t`,
+:math:`K_t^T D^T Q_t` and :math:`K_t^T S_t` are factored with the gains, by Cholesky solves).
 The costate :math:`\mu_t = P_t x_t + p_t` gives the multipliers of the dynamics rows of
 :math:`A_{eq}` in :func:`~workbench.convex.kkt_certificate`'s convention, :math:`\nu_t = -2 \mu_{t+1}`
 (the stationarity in :math:`x_{t+1}` of :math:`\|Mz - m\|^2 + \nu^T A_{eq} z`), so the same certificate
-checks the sweep and :class:`~workbench.convex.BandedKKT`.
+checks the sweep and :class:`~workbench.convex.BandedKKT`; they are computed when first asked for
+(:class:`SweepSolution`), as the certificate is.
 
 The sweeps are loops over time with small dense operations, compiled by numba
 (:mod:`workbench._jit`); without numba the same functions run as Python (about 100x slower: the
@@ -55,7 +59,7 @@ from . import _jit
 from .convex import QuadraticProgramme, Solution
 from .exceptions import ArgumentError, DimensionError, SolverFailure
 
-__all__ = ["RiccatiSweep", "compiled"]
+__all__ = ["RiccatiSweep", "SweepSolution", "compiled"]
 
 
 def compiled() -> bool:
@@ -67,17 +71,18 @@ def compiled() -> bool:
 @_jit.njit
 def _factor(A: np.ndarray, B: np.ndarray, Qxx: np.ndarray, Nxv: np.ndarray, Rvv: np.ndarray, N: int,
             P: np.ndarray, K: np.ndarray, L: np.ndarray) -> int:
-    """The backward Riccati recursion of the module docstring, in place.
+    r"""The backward Riccati recursion of the module docstring, in place.
 
     ``A`` ``(1 or T, nx, nx)``, ``B`` ``(1 or T, nx, nu)`` (constant or per transition ``t -> t+1``),
     ``Qxx`` ``(T+1, nx, nx)``, ``Nxv`` ``(N, nx, nu)``, ``Rvv`` ``(N, nu, nu)``. Fills ``P`` ``(T+2, nx, nx)``
-    (``P[T+1] = 0``), ``K`` ``(N, nu, nx)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of
-    :math:`H^{vv}_t`. Returns -1, or the first time ``t`` whose :math:`H^{vv}_t` is not positive definite.
+    (``P[T+1] = 0``), the gains ``K`` ``(N, nu, nx)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)``
+    of :math:`H^{vv}_t`. Returns -1, or the first time ``t`` whose :math:`H^{vv}_t` is not positive definite.
     """
     T = P.shape[0] - 2
     nx = P.shape[1]
     nu = K.shape[1]
     PA = np.zeros((nx, nx))
+    PB = np.zeros((nx, nu))
     Hvx = np.zeros((nu, nx))
     Hvv = np.zeros((nu, nu))
     P[T + 1] = 0.0
@@ -85,7 +90,7 @@ def _factor(A: np.ndarray, B: np.ndarray, Qxx: np.ndarray, Nxv: np.ndarray, Rvv:
         ia = t if A.shape[0] > 1 else 0
         ib = t if B.shape[0] > 1 else 0
         nxt = t < T  # a transition t -> t+1 exists
-        # PA = P_{t+1} A_t, then P_t <- Qxx + A^T PA
+        # PA = P_{t+1} A_t, PB = P_{t+1} B_t, then P_t <- Qxx + A^T PA
         for a in range(nx):
             for b in range(nx):
                 s = 0.0
@@ -93,6 +98,12 @@ def _factor(A: np.ndarray, B: np.ndarray, Qxx: np.ndarray, Nxv: np.ndarray, Rvv:
                     for c in range(nx):
                         s += P[t + 1, a, c] * A[ia, c, b]
                 PA[a, b] = s
+            for j in range(nu):
+                s = 0.0
+                if nxt and t < N:
+                    for c in range(nx):
+                        s += P[t + 1, a, c] * B[ib, c, j]
+                PB[a, j] = s
         for a in range(nx):
             for b in range(nx):
                 s = Qxx[t, a, b]
@@ -113,12 +124,9 @@ def _factor(A: np.ndarray, B: np.ndarray, Qxx: np.ndarray, Nxv: np.ndarray, Rvv:
                     s = Rvv[t, j, m]
                     if nxt:
                         for c in range(nx):
-                            w = 0.0
-                            for d in range(nx):
-                                w += P[t + 1, c, d] * B[ib, d, m]
-                            s += B[ib, c, j] * w
+                            s += B[ib, c, j] * PB[c, m]
                     Hvv[j, m] = s
-            # Cholesky Hvv = L L^T (symmetric part: round-off in B^T P B)
+            # Cholesky Hvv = L L^T (of the symmetric part: round-off in B^T P B)
             for j in range(nu):
                 for m in range(j + 1):
                     s = 0.5 * (Hvv[j, m] + Hvv[m, j])
@@ -161,72 +169,86 @@ def _factor(A: np.ndarray, B: np.ndarray, Qxx: np.ndarray, Nxv: np.ndarray, Rvv:
 
 
 @_jit.njit
-def _sweep(A: np.ndarray, B: np.ndarray, WC: np.ndarray, WD: np.ndarray, S: np.ndarray, P: np.ndarray,
-           K: np.ndarray, L: np.ndarray, e: np.ndarray, u: np.ndarray, r: int, p: np.ndarray, v: np.ndarray,
-           x: np.ndarray, nu_eq: np.ndarray) -> None:
-    """One trial: the backward feed-forward sweep and the forward sweep of the module docstring, in place.
+def _sweep(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, WC: np.ndarray, WD: np.ndarray,
+           S: np.ndarray, e: np.ndarray, u: np.ndarray, r: int, p: np.ndarray, v: np.ndarray, x: np.ndarray,
+           forward: bool, sx: tuple, su: tuple, sy: tuple) -> None:
+    r"""One trial: the backward feed-forward sweep and (if ``forward``) the forward sweep, in place.
 
-    ``WC`` ``(N, nx, ny)`` is :math:`C^T Q_i`, ``WD`` ``(N or 0, nu, ny)`` :math:`D^T Q_i` (empty without
-    ``D``), ``S`` ``(N or 0, nu, nu)``; ``e`` ``(N, ny)``, ``u`` ``(N, nu)``; ``p`` ``(T+2, nx)`` is work
-    space. Writes ``v`` ``(N, nu)``, the states ``x`` ``(T, nx)`` (:math:`x_1 .. x_T`) and the multipliers
-    ``nu_eq`` ``(T, nx)`` of the dynamics rows.
+    ``A``, ``B``, ``K``, ``L`` as in :func:`_factor`; ``WC`` :math:`C^T Q_i` ``(1 or N, nx, ny)``, ``WD``
+    :math:`D^T Q_t` ``(0, 1 or N, nu, ny)``, ``S`` ``(0, 1 or N, nu, nu)`` (one block: constant; none: no
+    such term); ``e`` ``(N, ny)``, ``u`` ``(N, nu)``. Writes the feed-forward terms ``p`` (all of them,
+    ``(T+2, nx)``, or only the last two, ``(2, nx)``), the increment ``v`` ``(N, nu)`` and the states ``x``
+    ``(T, nx)`` (:math:`x_1 .. x_T`). Both sweeps keep the open-loop form: the closed-loop matrices
+    :math:`A_t + B_t K_t` and :math:`(H^{vv}_t)^{-1} B_t^T`, precomputed, are faster, but with a large gain
+    they round away digits that the multipliers, a difference :math:`P x + p`, need (1e-9 instead of 1e-11
+    relative, measured).
+
+    ``sx``, ``su``, ``sy`` are tuples of ``nx``, ``nu``, ``ny`` zeros: numba compiles one version per tuple
+    type, so the small loops have trip counts known at compile time and unroll (half the time of the same
+    loops over run-time sizes, measured on the 3-state plant).
     """
-    N, nu = v.shape
-    T = p.shape[0] - 2
-    nx = p.shape[1]
-    ny = e.shape[1]
+    N = v.shape[0]
+    T = x.shape[0]
+    nx, nu, ny = len(sx), len(su), len(sy)
     hasD = WD.shape[0] > 0
     hasS = S.shape[0] > 0
+    roll = p.shape[0] < T + 2  # keep p_{t+1} and p_t only
     gv = np.zeros(nu)
     xt = np.zeros(nx)
     xn = np.zeros(nx)
+    last = (T + 1) & 1 if roll else T + 1
     for a in range(nx):
-        p[T + 1, a] = 0.0
-    # backward: p_t and k_t (kept in v)
+        p[last, a] = 0.0
+    # backward: k_t (kept in v) and p_t from p_{t+1}
     for t in range(T, -1, -1):
         ia = t if A.shape[0] > 1 else 0
         ib = t if B.shape[0] > 1 else 0
+        n1 = (t + 1) & 1 if roll else t + 1
+        n0 = t & 1 if roll else t
         nxt = t < T
         i = t - r
+        if t < N:
+            # g^v = q^v + B^T p_{t+1}, k = -Hvv^{-1} g^v = -L^{-T} L^{-1} g^v
+            iD = t if WD.shape[0] > 1 else 0
+            iS = t if S.shape[0] > 1 else 0
+            for j in range(nu):
+                w = 0.0
+                if nxt:
+                    for b in range(nx):
+                        w += B[ib, b, j] * p[n1, b]
+                if hasD:
+                    for c in range(ny):
+                        w -= WD[iD, j, c] * e[t, c]
+                if hasS:
+                    for m in range(nu):
+                        w += S[iS, j, m] * u[t, m]
+                gv[j] = w
+            for j in range(nu):
+                w = -gv[j]
+                for c in range(j):
+                    w -= L[t, j, c] * v[t, c]
+                v[t, j] = w / L[t, j, j]
+            for j in range(nu - 1, -1, -1):
+                w = v[t, j]
+                for c in range(j + 1, nu):
+                    w -= L[t, c, j] * v[t, c]
+                v[t, j] = w / L[t, j, j]
+        iC = i if WC.shape[0] > 1 else 0
         for a in range(nx):
             s = 0.0
             if nxt:
                 for b in range(nx):
-                    s += A[ia, b, a] * p[t + 1, b]
+                    s += A[ia, b, a] * p[n1, b]
             if i >= 0:
                 for c in range(ny):
-                    s -= WC[i, a, c] * e[i, c]
-            p[t, a] = s
-        if t < N:
-            for j in range(nu):
-                s = 0.0
-                if nxt:
-                    for b in range(nx):
-                        s += B[ib, b, j] * p[t + 1, b]
-                if hasS:
-                    for m in range(nu):
-                        s += S[t, j, m] * u[t, m]
-                if hasD and r == 0:
-                    for c in range(ny):
-                        s -= WD[t, j, c] * e[t, c]
-                gv[j] = s
-            for a in range(nx):
-                s = 0.0
+                    s -= WC[iC, a, c] * e[i, c]
+            if t < N:
                 for j in range(nu):
                     s += K[t, j, a] * gv[j]
-                p[t, a] += s
-            # k = -L^{-T} L^{-1} gv
-            for j in range(nu):
-                s = -gv[j]
-                for c in range(j):
-                    s -= L[t, j, c] * v[t, c]
-                v[t, j] = s / L[t, j, j]
-            for j in range(nu - 1, -1, -1):
-                s = v[t, j]
-                for c in range(j + 1, nu):
-                    s -= L[t, c, j] * v[t, c]
-                v[t, j] = s / L[t, j, j]
-    # forward: v_t = K_t x_t + k_t, x_{t+1} = A x_t + B v_t, nu_t = -2 (P_{t+1} x_{t+1} + p_{t+1})
+            p[n0, a] = s
+    if not forward:
+        return
+    # forward: v_t = K_t x_t + k_t, x_{t+1} = A_t x_t + B_t v_t
     for a in range(nx):
         xt[a] = 0.0
     for t in range(T + 1):
@@ -249,14 +271,54 @@ def _sweep(A: np.ndarray, B: np.ndarray, WC: np.ndarray, WD: np.ndarray, S: np.n
                 xn[a] = s
             for a in range(nx):
                 x[t, a] = xn[a]
-                s = p[t + 1, a]
-                for b in range(nx):
-                    s += P[t + 1, a, b] * xn[b]
-                nu_eq[t, a] = -2.0 * s
                 xt[a] = xn[a]
 
 
+@_jit.njit
+def _costates(P: np.ndarray, p: np.ndarray, x: np.ndarray, nu_eq: np.ndarray, sx: tuple) -> None:
+    r"""The multipliers of the dynamics rows, :math:`\nu_t = -2 (P_{t+1} x_{t+1} + p_{t+1})` (``t = 0..T-1``;
+    ``sx`` as in :func:`_sweep`)."""
+    T = x.shape[0]
+    nx = len(sx)
+    for t in range(T):
+        for a in range(nx):
+            s = p[t + 1, a]
+            for b in range(nx):
+                s += P[t + 1, a, b] * x[t, b]
+            nu_eq[t, a] = -2.0 * s
+
+
 # ---------------------------------------------------------------------------- the solver
+def _compact(W: np.ndarray) -> np.ndarray:
+    """``(n, p, q)`` blocks as one ``(1, p, q)`` block when all are equal (contiguous either way)."""
+    if W.shape[0] > 1 and np.array_equal(W, np.broadcast_to(W[:1], W.shape)):
+        W = W[:1]
+    return np.ascontiguousarray(W)
+
+
+class SweepSolution(Solution):
+    r"""A :class:`~workbench.convex.Solution` whose multipliers ``nu`` are computed on first access.
+
+    The update needs only ``z``; the multipliers, :math:`\nu_t = -2 (P_{t+1} x_{t+1} + p_{t+1})`, serve the
+    certificate (itself computed on first access), so the trial does not pay for them unless asked: they
+    cost one more backward sweep (for the :math:`p_t`, which the trial's sweep does not keep) and a pass
+    over the states.
+    """
+
+    @property
+    def nu(self) -> np.ndarray | None:  # type: ignore[override]
+        """The multipliers of the dynamics rows of ``qp.A_eq`` (None without states)."""
+        d = self.__dict__
+        lazy = d.pop("_costates", None)
+        if lazy is not None:
+            d["_nu"] = lazy()
+        return d.get("_nu")
+
+    @nu.setter
+    def nu(self, value: np.ndarray | None) -> None:  # the dataclass __init__ sets it (object.__setattr__)
+        self.__dict__["_nu"] = value
+
+
 class RiccatiSweep:
     r"""The unconstrained norm-optimal programme solved by a Riccati sweep; the interface of
     :class:`~workbench.convex.BandedKKT`.
@@ -323,18 +385,18 @@ class RiccatiSweep:
         self.qp, self.N, self.r, self.T, self.nx, self.nu, self.ny = qp, N, r, T, nx, nu, ny
         C = np.asarray(plant.C, dtype=float)
         # stage matrices: WC_i = C^T Q_i, Qxx_t = WC_{t-r} C (t >= r), Nxv_t = WC_t D, Rvv_t = D^T Q_t D + R_t + S_t
-        self._WC = np.ascontiguousarray(np.einsum("ca,icd->iad", C, Q))
+        WC = np.einsum("ca,icd->iad", C, Q)
         Qxx = np.zeros((T + 1, nx, nx))
-        Qxx[r:r + N] = np.einsum("iac,cb->iab", self._WC, C)
+        Qxx[r:r + N] = np.einsum("iac,cb->iab", WC, C)
         Rvv = R + (0.0 if S is None else S)
         if has_D:
-            self._WD = np.ascontiguousarray(np.einsum("cj,icd->ijd", D, Q))
-            Nxv = np.ascontiguousarray(np.einsum("iac,cj->iaj", self._WC, D))
-            Rvv = Rvv + np.einsum("ijc,cm->ijm", self._WD, D)
+            WD = np.ascontiguousarray(np.einsum("cj,icd->ijd", D, Q))
+            Nxv = np.ascontiguousarray(np.einsum("iac,cj->iaj", WC, D))
+            Rvv = Rvv + np.einsum("ijc,cm->ijm", WD, D)
         else:
-            self._WD = np.zeros((0, nu, ny))
+            WD = np.zeros((0, nu, ny))
             Nxv = np.zeros((N, nx, nu))
-        self._S = np.zeros((0, nu, nu)) if S is None else np.ascontiguousarray(S, dtype=float)
+        S_ = np.zeros((0, nu, nu)) if S is None else np.ascontiguousarray(S, dtype=float)
         self.P = np.zeros((T + 2, nx, nx))
         self.K = np.zeros((N, nu, nx))
         self.L = np.zeros((N, nu, nu))
@@ -343,11 +405,15 @@ class RiccatiSweep:
             _jit.notice("the Riccati sweep", "its Python loops (slow; the banded LAPACK solve is faster)")
         factor = _factor if self.compiled else _factor.py_func
         self._sweep = _sweep if self.compiled else _sweep.py_func
+        self._costates = _costates if self.compiled else _costates.py_func
         bad = factor(self.A, self.B, Qxx, Nxv, np.ascontiguousarray(Rvv), N, self.P, self.K, self.L)
         if bad >= 0:
             raise SolverFailure(f"{owner}: the Riccati recursion lost definiteness at time {bad} (H_vv = D^T Q D + R + S"
                                 " + B^T P B not positive definite to round-off); are the weights badly scaled?")
-        self._p = np.zeros((T + 2, nx))
+        # the per-trial data terms, one block when constant in time (less memory to stream through)
+        self._WC, self._WD, self._S = (_compact(W) for W in (WC, WD, S_))
+        self._p2 = np.zeros((2, nx))
+        self._sizes = ((0,) * nx, (0,) * nu, (0,) * ny)  # compile-time sizes of the sweeps (see _sweep)
         self.factor_time = time.perf_counter() - t0
 
     @staticmethod
@@ -374,9 +440,23 @@ class RiccatiSweep:
             raise DimensionError(f"RiccatiSweep.solve: u and e must be lifted vectors ({N * nu},) and ({N * ny},);"
                                  f" got {u.shape} and {e.shape}")
         z = np.empty(N * nu + T * nx)
-        nu_eq = np.empty(T * nx)
-        self._sweep(self.A, self.B, self._WC, self._WD, self._S, self.P, self.K, self.L,
-               np.ascontiguousarray(e).reshape(N, ny), np.ascontiguousarray(u).reshape(N, nu), self.r, self._p,
-               z[: N * nu].reshape(N, nu), z[N * nu:].reshape(T, nx), nu_eq.reshape(T, nx))
+        x = z[N * nu:].reshape(T, nx)
+        e2, u2 = np.ascontiguousarray(e).reshape(N, ny), np.ascontiguousarray(u).reshape(N, nu)
+        self._sweep(self.A, self.B, self.K, self.L, self._WC, self._WD, self._S, e2, u2, self.r, self._p2,
+                    z[: N * nu].reshape(N, nu), x, True, *self._sizes)
         wall = time.perf_counter() - t0
-        return Solution(self.qp, u, e, z, nu_eq if T * nx else None, {}, "optimal", wall, wall)
+        sol = SweepSolution(self.qp, u, e, z, None, {}, "optimal", wall, wall)
+        if T * nx:
+            sol.__dict__["_costates"] = lambda: self.multipliers(e2, u2, x)
+        return sol
+
+    def multipliers(self, e: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
+        r"""The multipliers :math:`\nu` of the dynamics rows for the trial data ``e`` ``(N, ny)``, ``u``
+        ``(N, nu)`` and its optimal states ``x`` ``(T, nx)``: the backward sweep again, keeping every
+        :math:`p_t`, then :math:`\nu_t = -2 (P_{t+1} x_{t+1} + p_{t+1})`."""
+        p = np.empty((self.T + 2, self.nx))
+        self._sweep(self.A, self.B, self.K, self.L, self._WC, self._WD, self._S, e, u, self.r, p,
+                    np.empty((self.N, self.nu)), x, False, *self._sizes)
+        nu_eq = np.empty(x.size)
+        self._costates(self.P, p, x, nu_eq.reshape(x.shape), self._sizes[0])
+        return nu_eq

@@ -37,19 +37,20 @@ def _spd(rng, N: int, w: int, scale: float, floor: float) -> np.ndarray:
     return scale * (X @ X.transpose(0, 2, 1) / w + floor * np.eye(w))
 
 
-CASES = [  # (seed, nx, nu, ny, kind, with S)
+CASES = [  # (seed, nx, nu, ny, kind, with S); few distinct shapes: numba compiles the sweeps once per shape
     (1, 1, 1, 1, "r1", False),
     (2, 3, 1, 1, "r1", True),
     (3, 5, 1, 1, "r2", False),
     (4, 2, 1, 1, "D", True),
     (5, 4, 2, 2, "r1", False),
-    (6, 3, 2, 2, "D", False),
-    (7, 5, 2, 2, "r2", True),
-    (8, 2, 1, 2, "r1", True),
-    (9, 4, 2, 1, "r1", False),
+    (6, 4, 2, 2, "D", False),
+    (7, 4, 2, 2, "r2", True),
+    (8, 3, 1, 2, "r1", True),
+    (9, 3, 2, 1, "r1", False),
     (10, 3, 1, 2, "D", False),
-    (11, 4, 2, 1, "D", True),
+    (11, 3, 2, 1, "D", True),
     (12, 3, 1, 2, "r2", False),
+    (13, 4, 1, 1, "D", False),
 ]
 
 
@@ -94,19 +95,24 @@ def test_sweep_agrees_with_the_banded_kkt_solve(case):
 def test_sweep_is_reusable_and_linear_in_the_trial_data():
     lifted, qp, Q, R, S, u, e = _problem(2, 3, 1, 1, "r1", True)
     sweep = RiccatiSweep(qp, lifted, Q, R, S)
-    a = sweep.solve(u, e).z.copy()
-    b = sweep.solve(2 * u, 2 * e).z
-    np.testing.assert_allclose(b, 2 * a, rtol=1e-12, atol=1e-14)
+    first = sweep.solve(u, e)
+    a = first.z.copy()
+    second = sweep.solve(2 * u, 2 * e)
+    np.testing.assert_allclose(second.z, 2 * a, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(sweep.solve(u, e).z, a, rtol=0, atol=0)
+    # the multipliers are computed on first access, each from its own solve's data
+    assert "_nu" in first.__dict__ and first.__dict__["_nu"] is None
+    np.testing.assert_allclose(second.nu, 2 * first.nu, rtol=1e-12, atol=1e-14 * np.abs(first.nu).max())
+    assert first.nu is first.nu and first.certificate.max_residual < 1e-11
 
 
 def test_time_varying_model_agrees_with_the_banded_kkt_solve():
     N = 30
-    lifted = wb.lift(_plant(21, 3, 2, 2, "r1"), N)
+    lifted = wb.lift(_plant(21, 4, 2, 2, "r1"), N)
     T = N + lifted.r - 1
     rng = np.random.default_rng(21)
     A_t = lifted.plant.A[None] * (1 + 0.2 * rng.standard_normal((T, 1, 1)))
-    B_t = lifted.plant.B[None] + 0.1 * rng.standard_normal((T, 3, 2))
+    B_t = lifted.plant.B[None] + 0.1 * rng.standard_normal((T, 4, 2))
     Q = block_weights("test", "Q", _spd(rng, N, 2, 1.0, 0.1), N, 2, definite=False)
     R = block_weights("test", "R", _spd(rng, N, 2, 1e-2, 0.1), N, 2, definite=True)
     qp = lifted_programme(lifted, Q, R, None, "sparse", lambda Y, Eu: [], time_varying=(A_t, B_t))
@@ -170,7 +176,7 @@ def test_long_trial_near_the_stability_boundary(nu, ny):
 
 
 def test_compiled_and_python_sweeps_agree(monkeypatch):
-    lifted, qp, Q, R, S, u, e = _problem(7, 5, 2, 2, "r2", True)
+    lifted, qp, Q, R, S, u, e = _problem(7, 4, 2, 2, "r2", True)
     fast = RiccatiSweep(qp, lifted, Q, R, S)
     monkeypatch.setattr(_jit, "available", lambda: False)
     slow = RiccatiSweep(qp, lifted, Q, R, S)
