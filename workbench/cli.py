@@ -162,7 +162,12 @@ _CHECK_COLUMNS = (("design", "design"), ("T", "T"), ("N", "N"), ("plant", "plant
 
 def cmd_check(args) -> int:
     problem = load_problem(args.problem)
-    rows = check_rows(problem, run=not args.no_run)
+    # one BLAS thread: the check is many small products and decompositions, which BLAS threads slow down (a
+    # tall-skinny SVD took 0.28 s with two threads on a busy machine, 2 ms with one); restored afterwards
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1, user_api="blas"):
+        rows = check_rows(problem, run=not args.no_run)
     bad = _expected_failures(problem, rows)
     if args.json:
         print(json.dumps({"problem": problem.name, "rows": rows, "expected_failures": bad}, default=float, indent=2))

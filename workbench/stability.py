@@ -280,15 +280,46 @@ def _ss_series(first: _SS, second: _SS) -> _SS:
     A1, B1, C1, D1 = first
     A2, B2, C2, D2 = second
     n1, n2 = A1.shape[0], A2.shape[0]
-    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ C1, A2]])
+    A = np.zeros((n1 + n2, n1 + n2))
+    A[:n1, :n1], A[n1:, :n1], A[n1:, n1:] = A1, B2 @ C1, A2
     return A, np.vstack([B1, B2 @ D1]), np.hstack([D2 @ C1, C2]), D2 @ D1
+
+
+def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
+    """``scipy.linalg.block_diag`` for 2-D arrays, without its per-call overhead (it is called per system here)."""
+    rows, cols = sum(m.shape[0] for m in mats), sum(m.shape[1] for m in mats)
+    out = np.zeros((rows, cols))
+    i = j = 0
+    for m in mats:
+        out[i:i + m.shape[0], j:j + m.shape[1]] = m
+        i, j = i + m.shape[0], j + m.shape[1]
+    return out
 
 
 def _ss_diag(systems: list[_SS]) -> _SS:
     """Block-diagonal (``append``): inputs and outputs of the systems side by side."""
-    import scipy.linalg as sla
+    return tuple(_block_diag([s[k] for s in systems]) for k in range(4))  # type: ignore[return-value]
 
-    return tuple(sla.block_diag(*[s[k] for s in systems]) for k in range(4))  # type: ignore[return-value]
+
+def _ss_filter_row(h: LearningFilter) -> _SS:
+    r"""The causal :math:`z^{-\ell} H` of one filter row (``channels`` inputs, one output), each channel
+    :math:`b(z^{-1}) / a(z^{-1})` in the companion (controllable canonical) form: :math:`A` with first row
+    :math:`-a_{1..n}` and ones below the diagonal, :math:`B = e_1`, :math:`C = b_{1..n} - b_0 a_{1..n}`,
+    :math:`D = b_0` (the realisation ``LearningFilter.causal_part`` builds through ``Plant.from_tf``, up to the
+    order of the states)."""
+    parts = []
+    for b, a in h._causal_coefficients():  # powers of z^-1, a[0] = 1, equal lengths
+        n = a.size - 1
+        A = np.zeros((n, n))
+        if n:
+            A[0] = -a[1:]
+            A[1:, :-1] = np.eye(n - 1)
+        B = np.zeros((n, 1))
+        if n:
+            B[0, 0] = 1.0
+        parts.append((A, B, (b[1:] - b[0] * a[1:]).reshape(1, n), np.array([[b[0]]])))
+    A, B, C, D = _ss_diag(parts)
+    return A, B, C.sum(axis=0, keepdims=True), D.sum(axis=0, keepdims=True)  # one output: the channels summed
 
 
 def _ss_delay(lead: int, width: int) -> _SS:
@@ -317,7 +348,7 @@ def _criterion_matrices(plant: Plant, rows: list[LearningFilter], form: str, Q: 
     lead = max(h.lead for h in rows)
     Hs = []
     for h in rows:  # z^{-lead_h} H, delayed further so that every row shares z^{-lead}
-        c = _ss_of(h.causal_part())
+        c = _ss_filter_row(h)
         extra = lead - h.lead
         Hs.append(_ss_series(c, _ss_delay(extra, 1)) if extra else c)
     if len(Hs) == 1:
@@ -337,7 +368,7 @@ def _criterion_matrices(plant: Plant, rows: list[LearningFilter], form: str, Q: 
     A = _ss_diag([(Ad, Bd, Cd, Dd), loop])[0]
     sys = (A, np.vstack([Bd, Bl]), np.hstack([Cd, -Cl]), Dd - Dl)  # delay - loop
     if Q is not None:
-        F = _ss_of(Q.forward().causal_part())  # z^{-lead_Q} Q (its forward pass when zero-phase)
+        F = _ss_filter_row(Q.forward())  # z^{-lead_Q} Q (its forward pass when zero-phase)
         Fn = F if n_out == 1 else _ss_diag([F] * n_out)
         for _ in range(2 if Q.zero_phase else 1):
             sys = _ss_series(sys, Fn)
@@ -615,8 +646,10 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     return _structured_criteria(G, L0, L1m, Qm, N)
 
 
-def _dense_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q: np.ndarray | None) -> LiftedCriteria:
-    """The reference: the formed maps, their eigenvalues (diagonals when triangular) and LAPACK's SVD."""
+def _dense_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q: np.ndarray | None,
+                    norm: bool = True) -> LiftedCriteria:
+    """The reference: the formed maps, their eigenvalues (diagonals when triangular) and LAPACK's SVD (without
+    ``norm``, the eigenvalues only: ``induced_norm`` is then NaN)."""
     if Q is None:
         n = G.shape[0]
         M0 = np.eye(n) - G @ L0
@@ -628,15 +661,15 @@ def _dense_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q: np.
     tri = not np.any(np.triu(M0, 1)) and (M1 is None or not np.any(np.triu(M1, 1)))
     if M1 is None:
         rho = float(np.max(np.abs(np.diag(M0)))) if tri else float(np.max(np.abs(np.linalg.eigvals(M0))))
-        norm = float(np.linalg.norm(M0, 2))
+        value = float(np.linalg.norm(M0, 2)) if norm else np.nan
     else:
         if tri:
             rho = _two_trial_radius(np.diag(M0), np.diag(M1))
         else:
             comp = np.block([[M0, M1], [np.eye(n), np.zeros((n, n))]])
             rho = float(np.max(np.abs(np.linalg.eigvals(comp))))
-        norm = float(np.linalg.norm(M0, 2) + np.linalg.norm(M1, 2))
-    return _result(rho, 0.0, norm, 0.0, "triangular" if tri else "eig", Q, "dense")
+        value = float(np.linalg.norm(M0, 2) + np.linalg.norm(M1, 2)) if norm else np.nan
+    return _result(rho, 0.0, value, 0.0, "triangular" if tri else "eig", Q, "dense")
 
 
 def _two_trial_radius(a: np.ndarray, b: np.ndarray) -> float:
@@ -717,7 +750,7 @@ def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q
         return _result(rho, 0.0, norm, norm_err, "triangular", Q, "lanczos")
     if m1 is None and asym <= SYMMETRY_RTOL * scale:  # a long symmetric map: rho = ||M|| (Bauer-Fike: within 2 ||K||)
         return _result(norm, norm_err + 2 * asym, norm, norm_err, "symmetric", Q, "lanczos")
-    dense = _dense_criteria(G, L0, L1, Q)  # a non-causal, non-symmetric map: dense eigenvalues (O(N^3))
+    dense = _dense_criteria(G, L0, L1, Q, norm=False)  # a non-causal, non-symmetric map: dense eigenvalues (O(N^3))
     return _result(dense.spectral_radius, 0.0, norm, norm_err, dense.method, Q, "lanczos")
 
 
