@@ -289,3 +289,14 @@ def test_clarabel_option_that_is_no_setting_is_refused():
     plant = Plant.from_tf([0.2], [1.0, -0.8], 0.01)
     with pytest.raises(SolverFailure, match="no Clarabel setting"):
         optimal_fir(plant, 4, 1, n_grid=64, solver_options={"eps_abs": 1e-9})
+
+
+def test_check_row_verdicts_widen_by_the_stated_errors():
+    from workbench.designs import _verdicts
+
+    row = {"criterion": None, "spectral_radius": 1.0 - 3 * MARGIN, "induced_norm": 1.0 - 3 * MARGIN}
+    sharp = _verdicts(row, True, 1000, MARGIN)
+    assert sharp["asymptotic"] == sharp["monotone"] == "converges" and sharp["converges"] is True
+    loose = _verdicts(row, True, 1000, MARGIN, 0.0, 5 * MARGIN)
+    assert loose["asymptotic"] == "converges" and loose["monotone"] == "marginal"
+    assert loose["tolerance"] == MARGIN  # the row keeps the margin it states; only the verdict widened
