@@ -181,12 +181,20 @@ def direct_clarabel_update(mats, vecs):
 
 def _rss_child(side: str, N: int) -> None:
     """In a fresh process (``noilc.py --rss SIDE N``): the lifted data and the programme built (the baseline),
-    then one side's trials; the peak resident set above the baseline (Linux: VmHWM reset by
-    /proc/self/clear_refs, read from /proc/self/status)."""
+    then one side's setup and three trials (ours: ``PIQPProgramme`` built, i.e. PIQP set up, and three
+    ``NormOptimal.update``; PIQP: setup and three solves); the peak resident set above the baseline (Linux:
+    VmHWM reset by /proc/self/clear_refs, read from /proc/self/status)."""
     op, _, data = trial_data(N, 1)  # builds everything the baseline holds, and one (u, e)
     lifted = op.lifted_
     mats, vecs = piqp_matrices(op, data) if side == "piqp" else (None, None)
-    op = wb.NormOptimal(**CONSTRAINED).design(lifted) if side == "ours" else None
+    op = None
+    if side == "ours":  # the programme without PIQP's setup: that comes inside the measurement, as the direct side's
+        from workbench.structured_qp import PIQPProgramme
+
+        setup, PIQPProgramme._setup = PIQPProgramme._setup, lambda self, d: None
+        op = wb.NormOptimal(**CONSTRAINED).design(lifted)
+        PIQPProgramme._setup = setup
+        op._solver = None
     u, e = data[0]
     gc.collect()
 
@@ -198,6 +206,7 @@ def _rss_child(side: str, N: int) -> None:
         f.write("5")
     base = status("VmRSS:")
     if side == "ours":
+        op._solver = PIQPProgramme(op.programme_)
         for _ in range(3):
             op.update(u.reshape(-1, 1), e.reshape(-1, 1))
     else:
@@ -242,7 +251,7 @@ def ratios(quick: bool = False) -> list[dict]:
             (m_ours, b_ours), (m_piqp, b_piqp) = peak_memory("ours", N), peak_memory("piqp", N)
             rows.append(dict(target=f"constrained trial peak memory ours/PIQP {n}", measured=m_ours / m_piqp,
                              limit=1.3, unit="x",
-                             detail=f"peak RSS above baseline, 3 trials in a spawned child per side: ours"
+                             detail=f"peak RSS above baseline, PIQP setup + 3 trials in a child process per side: ours"
                                     f" {m_ours / 2**20:.1f} MiB, PIQP direct {m_piqp / 2**20:.1f} MiB (baselines"
                                     f" {b_ours / 2**20:.0f} / {b_piqp / 2**20:.0f} MiB after imports, lift and"
                                     " the programme's matrices; VmHWM reset by /proc/self/clear_refs)"))

@@ -217,7 +217,7 @@ class QuadraticProgramme:
     target: Callable[[np.ndarray, np.ndarray], np.ndarray]
     n_input: int
     output_map: Matrix
-    A_eq: sp.csr_matrix | None
+    A_eq: sp.csc_matrix | sp.csr_matrix | None
     families: tuple[ConstraintFamily, ...]
     #: time index of every decision variable and equality row, for the banded ordering
     z_time: np.ndarray = field(repr=False)
@@ -334,8 +334,9 @@ def lifted_programme(
                     f" got {A_t.shape} and {B_t.shape}"
                 )
             A_blocks, B_blocks = -A_t[tA], -B_t[tB]
+        # compressed by column: the layout PIQP takes (one copy of the dynamics at long trials, not two)
         A_eq = coo([(t * nx, xcol(t + 1), np.eye(nx)), (tA * nx, xcol(tA), A_blocks), (tB * nx, tB * nu, B_blocks)],
-                   (T * nx, n))
+                   (T * nx, n)).tocsc()
         # output increment dy(i) = C dx(i + r) + D du(i + r)
         i = np.arange(N)
         ix = i[i + r >= 1]

@@ -102,9 +102,9 @@ class PIQPProgramme(ProgrammeChecks):
         self._piqp = piqp
         self._settings = self._checked_settings(self.solver_options)
         n = qp.n
-        self._P = sp.csc_matrix(sp.triu(sp.csr_matrix(qp.P)))  # PIQP reads the upper triangle
+        self._P = qp.P if sp.isspmatrix_csc(qp.P) else sp.csc_matrix(qp.P)  # PIQP reads its upper triangle
         has_eq = qp.A_eq is not None and qp.A_eq.shape[0] > 0
-        self._A = sp.csc_matrix(qp.A_eq) if has_eq else None
+        self._A = (qp.A_eq if sp.isspmatrix_csc(qp.A_eq) else sp.csc_matrix(qp.A_eq)) if has_eq else None
         self._b = np.zeros(qp.A_eq.shape[0]) if has_eq else None
         # one family of single-variable rows (the input bounds) to x_l, x_u; every other row to G
         self._box: tuple[ConstraintFamily, np.ndarray] | None = None
@@ -186,8 +186,10 @@ class PIQPProgramme(ProgrammeChecks):
                   default=0.0)
         if big > SIDE_RATIO * sigma:
             sigma = float(2.0 ** np.round(np.log2(big / SIDE_RATIO)))
-        data = {"c": qp.linear(u, e) / sigma, "h_l": h_l / sigma, "h_u": h_u / sigma,
-                "x_l": None if x_l is None else x_l / sigma, "x_u": None if x_u is None else x_u / sigma}
+        data = {"c": qp.linear(u, e), "h_l": h_l, "h_u": h_u, "x_l": x_l, "x_u": x_u}
+        for v in data.values():
+            if v is not None:
+                v /= sigma  # in place: these arrays are this solve's own (no n-vector copies at long trials)
         return sigma, data
 
     def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
