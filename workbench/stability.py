@@ -147,7 +147,7 @@ def _as_rows(H) -> list[LearningFilter]:
 def _check_pair(plant: Plant, rows: list[LearningFilter]) -> str:
     dt = plant.require_discrete("learning_criterion")
     for k, h in enumerate(rows):
-        if not np.isclose(h.dt, dt, rtol=1e-12, atol=0):
+        if not abs(h.dt - dt) <= 1e-12 * abs(dt):  # np.isclose(h.dt, dt, rtol=1e-12, atol=0), without its overhead
             raise TimeDomainError(
                 f"learning_criterion: H row {k} has dt={h.dt}, the plant dt={dt}"
             )
@@ -318,6 +318,8 @@ def _ss_filter_row(h: LearningFilter) -> _SS:
         if n:
             B[0, 0] = 1.0
         parts.append((A, B, (b[1:] - b[0] * a[1:]).reshape(1, n), np.array([[b[0]]])))
+    if len(parts) == 1:
+        return parts[0]
     A, B, C, D = _ss_diag(parts)
     return A, B, C.sum(axis=0, keepdims=True), D.sum(axis=0, keepdims=True)  # one output: the channels summed
 
@@ -365,7 +367,7 @@ def _criterion_matrices(plant: Plant, rows: list[LearningFilter], form: str, Q: 
         loop, n_out = _ss_series(Gsys, Hsys), plant.nu
     Ad, Bd, Cd, Dd = _ss_delay(lead, n_out)
     Al, Bl, Cl, Dl = loop
-    A = _ss_diag([(Ad, Bd, Cd, Dd), loop])[0]
+    A = _block_diag([Ad, Al])
     sys = (A, np.vstack([Bd, Bl]), np.hstack([Cd, -Cl]), Dd - Dl)  # delay - loop
     if Q is not None:
         F = _ss_filter_row(Q.forward())  # z^{-lead_Q} Q (its forward pass when zero-phase)
