@@ -36,6 +36,8 @@ PLANT = wb.Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(0.01)
 CONSTRAINED = dict(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), rate_bounds=(-0.05, 0.05))
 #: trials per size in the rows (the first, then the later ones whose median is taken)
 TRIALS = 6
+#: the rows' clock: CPU time of this process (all its threads), less sensitive to other processes than wall time
+CLOCK = time.process_time
 
 
 def reference(N: int) -> np.ndarray:
@@ -102,9 +104,9 @@ def trial_data(N: int, trials: int = TRIALS):
     for _ in range(trials):
         e = ref - lifted.response(u)
         data.append((wb.vec(u), wb.vec(e)))
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         u = op.update(u, e)
-        walls.append(time.perf_counter() - t0)
+        walls.append(CLOCK() - t0)
     return op, walls, data
 
 
@@ -133,13 +135,13 @@ def direct_piqp(mats, vecs):
     times, objs = [], []
     solver = piqp.SparseSolver()
     for k, v in enumerate(vecs):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         if k == 0:
             solver.setup(mats["P"], v["c"], mats["A"], mats["b"], mats["G"], v["h_l"], v["h_u"], v["x_l"], v["x_u"])
         else:
             solver.update(c=v["c"], h_l=v["h_l"], h_u=v["h_u"], x_l=v["x_l"], x_u=v["x_u"])
         status = solver.solve()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
         assert status.name == "PIQP_SOLVED", status
         objs.append(solver.result.info.primal_obj)
     return times, objs
@@ -168,15 +170,38 @@ def direct_clarabel_update(mats, vecs):
     times = []
     solver = None
     for k, v in enumerate(vecs):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         if k == 0:
             solver = clarabel.DefaultSolver(P, v["c"], A, b_of(v), cones, settings)
         else:
             solver.update(q=v["c"], b=b_of(v))
         sol = solver.solve()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
         assert str(sol.status) == "Solved", sol.status
     return times
+
+
+def interleaved(op: wb.NormOptimal, data, mats, vecs, rounds: int) -> tuple[list[float], list[float]]:
+    """CPU times of ours (``NormOptimal.update``) and of PIQP direct (update + solve) on the later trials' data,
+    taken in turn trial by trial (``rounds`` times), so that a change of the machine's load hits both sides."""
+    import piqp
+
+    solver = piqp.SparseSolver()
+    v = vecs[0]
+    solver.setup(mats["P"], v["c"], mats["A"], mats["b"], mats["G"], v["h_l"], v["h_u"], v["x_l"], v["x_u"])
+    solver.solve()
+    nu, ny = op.lifted_.nu, op.lifted_.ny
+    ours, direct = [], []
+    for _ in range(rounds):
+        for (u, e), v in zip(data[1:], vecs[1:], strict=True):
+            t0 = CLOCK()
+            op.update(u.reshape(-1, nu), e.reshape(-1, ny))
+            ours.append(CLOCK() - t0)
+            t0 = CLOCK()
+            solver.update(c=v["c"], h_l=v["h_l"], h_u=v["h_u"], x_l=v["x_l"], x_u=v["x_u"])
+            assert solver.solve().name == "PIQP_SOLVED"
+            direct.append(CLOCK() - t0)
+    return ours, direct
 
 
 def _rss_child(side: str, N: int) -> None:
@@ -231,8 +256,9 @@ def ratios(quick: bool = False) -> list[dict]:
         mats, vecs = piqp_matrices(op, data)
         t_piqp, objs = direct_piqp(mats, vecs)
         t_clar = direct_clarabel_update(mats, vecs)
-        ours, first = statistics.median(walls[1:]), walls[0]
-        p_later, c_later = statistics.median(t_piqp[1:]), statistics.median(t_clar[1:])
+        t_ours, t_direct = interleaved(op, data, mats, vecs, rounds=1 if N >= 100000 else 3)
+        ours, first = statistics.median(t_ours), walls[0]
+        p_later, c_later = statistics.median(t_direct), statistics.median(t_clar[1:])
         obj = op.solution_.certificate.objective
         piqp_obj = objs[-1] + op.programme_.constant(*data[-1])
         acc = (f"PIQP defaults both sides (eps_abs 1e-8, eps_rel 1e-9); objective ours {obj:.10g}, direct"
@@ -240,13 +266,15 @@ def ratios(quick: bool = False) -> list[dict]:
         n = f"N={N:.0e}".replace("+0", "")
         rows.append(dict(target=f"constrained trial ours/PIQP direct {n}", measured=ours / p_later, limit=1.3,
                          unit="x", detail=f"ours {ours:.4g} s ({op.backend_}), PIQP direct update+solve"
-                                          f" {p_later:.4g} s; medians of trials 2..{TRIALS}; {acc}"))
+                                          f" {p_later:.4g} s; CPU time, medians of trials 2..{TRIALS} taken in turn"
+                                          f" ({len(t_ours)} each); {acc}"))
         rows.append(dict(target=f"constrained first/later trial {n}", measured=first / ours, limit=1.5, unit="x",
-                         detail=f"first {first:.4g} s, later {ours:.4g} s (median); PIQP is set up at design"
+                         detail=f"first {first:.4g} s, later {ours:.4g} s (median; CPU time); PIQP is set up at design"
                                 f" ({op.setup_time_:.3g} s, not in either)"))
         rows.append(dict(target=f"constrained trial ours/clarabel direct {n}", measured=ours / c_later,
                          limit=float("nan"), unit="x",
-                         detail=f"ours {ours:.4g} s, clarabel direct update+solve {c_later:.4g} s (defaults)"))
+                         detail=f"ours {ours:.4g} s, clarabel direct update+solve {c_later:.4g} s (defaults; CPU"
+                                f" time, medians of trials 2..{TRIALS})"))
         if N >= 10000:
             (m_ours, b_ours), (m_piqp, b_piqp) = peak_memory("ours", N), peak_memory("piqp", N)
             rows.append(dict(target=f"constrained trial peak memory ours/PIQP {n}", measured=m_ours / m_piqp,
