@@ -1,6 +1,7 @@
 """The unconstrained norm-optimal trial against a bare compiled Riccati sweep (issue 14's yardstick).
 
-Run by hand: ``.venv/bin/python benchmarks/riccati.py [--quick] [--ipm]``. The plant is the one of
+Run by hand: ``.venv/bin/python benchmarks/riccati.py [--quick] [--ipm]`` (``--ipm``: only the
+interior-point estimate, in more detail). The plant is the one of
 ``benchmarks/noilc.py`` (1/(s+1)^3 sampled at 10 ms: 3 states, one input, relative degree 1), Q = 1,
 R = 1e-3. Timed per trial (the factorisation is design work, never timed here), the smallest of several
 repeats (CPU time, single-threaded work):
@@ -12,7 +13,7 @@ repeats (CPU time, single-threaded work):
   it is the banded KKT solve, also the same update with :class:`workbench.riccati.RiccatiSweep` swapped in);
 * ``BandedKKT.solve`` and ``RiccatiSweep.solve`` on the same sparse programme.
 
-``--ipm`` adds the measurement of issue 14's question: would a Riccati-based interior point for
+The last row is the measurement of issue 14's question: would a Riccati-based interior point for
 box-bounded inputs beat PIQP? One Newton step factored by the backward recursion (the barrier's diagonal
 added to R), times 15 iterations, against ``piqp.SparseSolver`` on the same QP.
 """
@@ -166,7 +167,8 @@ def _ms(t: float) -> str:
 
 def ratios(quick: bool) -> list[dict]:
     """Issue 14's rows: the update, BandedKKT and RiccatiSweep each over the yardstick, N = 1e3, 1e4, 1e5
-    (quick: 1e3, 1e4; the limit then applies at the largest N measured)."""
+    (quick: 1e3, 1e4; the limit then applies at the largest N measured), and the interior-point estimate
+    against PIQP at N = 1e4 (:func:`ipm_estimate`, for information)."""
     sizes = (1000, 10000) if quick else (1000, 10000, 100000)
     rows = []
     for N in sizes:
@@ -190,6 +192,12 @@ def ratios(quick: bool) -> list[dict]:
                      "measured": m["banded"] / m["yardstick"], "limit": float("nan"), "unit": "x",
                      "detail": f"solve {_ms(m['banded'])} (factor {_ms(m['banded_factor'])}), {yard}; du agrees to"
                                f" {m['err_banded']:.1e}"})
+    m = ipm_estimate(10000)
+    rows.append({"target": "Riccati interior point (estimate: 15 Newton steps) / PIQP, box-bounded inputs, N = 1e+04",
+                 "measured": m["ipm_estimate"] / m["piqp"], "limit": float("nan"), "unit": "x",
+                 "detail": f"one Newton step (Riccati factor + sweep) {_ms(m['newton_step'])}, x 15 ="
+                           f" {_ms(m['ipm_estimate'])}; PIQP {_ms(m['piqp'])} per trial ({m['piqp_iter']} iterations,"
+                           f" {m['piqp_active']} bounds active); a prototype, not in the package"})
     return rows
 
 
@@ -203,16 +211,106 @@ def _print_table(rows: list[dict]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="N = 1e3 and 1e4 only")
-    ap.add_argument("--ipm", action="store_true", help="also the Riccati interior-point estimate against PIQP")
+    ap.add_argument("--ipm", action="store_true", help="the Riccati interior-point estimate against PIQP in full")
     args = ap.parse_args()
-    _print_table(ratios(args.quick))
     if args.ipm:
-        ipm_estimate(10000)
+        _print_ipm(ipm_estimate(10000))
+        return
+    _print_table(ratios(args.quick))
 
 
-def ipm_estimate(N: int) -> None:
-    """Placeholder replaced below when the prototype is present."""
-    raise SystemExit("the interior-point prototype is not in this version")
+def ipm_estimate(N: int, iterations: int = 15, bound: float = 1.5) -> dict:
+    """Issue 14's question, measured: would a Riccati-based interior point beat PIQP on the box-bounded trial?
+
+    A prototype, not in the package. The trial: the unconstrained programme of this benchmark plus
+    ``|u + du| <= bound`` (the bounds of ``benchmarks/noilc.py``, active on part of the trial). A
+    primal-dual interior point for it solves, each iteration, the Newton system of the equality-constrained
+    QP with the barrier's diagonal :math:`\\Sigma_t = \\lambda_t / s_t` added to the input weight: one
+    backward Riccati recursion with :math:`R_t + \\Sigma_t / 2` (``_factor``, O(N n^3)) and one pair of
+    sweeps for the direction (``_sweep``, O(N n^2)); the rest of an iteration is O(N) vector work, not
+    counted. The estimate is ``iterations`` times that, against PIQP's sparse solver on the same QP (set up
+    once, then ``update`` of the linear term and bounds and ``solve`` per trial, the way a trial would call
+    it), with its default KKT solver (``sparse_multistage`` took 94 s at N = 2000 on this ordering and
+    crashed at N = 1e4: not measured).
+    """
+    import piqp
+    import scipy.sparse as sp
+
+    from workbench import riccati
+
+    lifted = wb.lift(PLANT, N)
+    Qb = block_weights("bench", "Q", Q_WEIGHT, N, 1, definite=False)
+    Rb = block_weights("bench", "R", R_WEIGHT, N, 1, definite=True)
+    qp = lifted_programme(lifted, Qb, Rb, None, "sparse", lambda Y, Eu: [])
+    ricc = RiccatiSweep(qp, lifted, Qb, Rb)
+    rng = np.random.default_rng(1)
+    ref = 2.0 * np.sin(2 * np.pi * np.arange(N) / N)
+    u = np.zeros(N)
+    e = ref - lifted.response(u[:, None])[:, 0]
+
+    # one Newton step of the interior point: the Riccati factorisation with a barrier diagonal, then a solve
+    T, nx = ricc.T, ricc.nx
+    C = np.asarray(PLANT.C, dtype=float)
+    Qxx = np.zeros((T + 1, nx, nx))
+    Qxx[lifted.r:] = Q_WEIGHT * (C.T @ C)
+    Nxv = np.zeros((N, nx, 1))
+    sigma = 10.0 ** rng.uniform(-6, 3, N)  # barrier diagonals from inactive (tiny) to active (large)
+    Rvv = np.ascontiguousarray((R_WEIGHT + 0.5 * sigma).reshape(N, 1, 1))
+    P, K, L = np.zeros((T + 2, nx, nx)), np.zeros((N, 1, nx)), np.zeros((N, 1, 1))
+    factor, sweep = riccati._factor.compile(), riccati._sweep.compile()
+    z = np.empty(N + T * nx)
+    p2 = np.zeros((2, nx))
+    e2, u2 = e.reshape(N, 1), u.reshape(N, 1)
+
+    def step():
+        factor(ricc.A, ricc.B, Qxx, Nxv, Rvv, N, P, K, L)
+        sweep(ricc.A, ricc.B, K, L, ricc._WC, ricc._WD, ricc._S, e2, u2, lifted.r, p2, z[:N].reshape(N, 1),
+              z[N:].reshape(T, nx), True, *ricc._sizes)
+
+    t_step = _best(step, 7)
+
+    # PIQP on the same programme: min 1/2 z'Pz + q'z, A_eq z = 0, bounds on du only
+    Pm = sp.csc_matrix(sp.triu(qp.P))
+    A_eq = sp.csc_matrix(qp.A_eq)
+    free = np.full(T * nx, np.inf)
+    out = {"N": N, "iterations": iterations, "newton_step": t_step, "ipm_estimate": iterations * t_step}
+    for name, kkt in (("piqp", piqp.KKTSolver.sparse_ldlt),):
+        solver = piqp.SparseSolver()
+        solver.settings.verbose = False
+        solver.settings.kkt_solver = kkt
+        x_l = np.concatenate([-bound - u, -free])
+        x_u = np.concatenate([bound - u, free])
+        solver.setup(Pm, qp.linear(u, e), A_eq, np.zeros(A_eq.shape[0]), None, None, None, x_l, x_u)
+        status = solver.solve()
+        if str(status) != "Status.PIQP_SOLVED":
+            raise RuntimeError(f"{name}: {status}")
+        # a later trial: u moved, e changed; update the linear term and the bounds, solve again
+        du = solver.result.x[:N]
+        u1 = u + du
+        e1 = ref - lifted.response(u1[:, None])[:, 0]
+        x_l1 = np.concatenate([-bound - u1, -free])
+        x_u1 = np.concatenate([bound - u1, free])
+
+        def again(solver=solver, e1=e1, u1=u1, x_l1=x_l1, x_u1=x_u1):
+            solver.update(c=qp.linear(u1, e1), x_l=x_l1, x_u=x_u1)
+            return solver.solve()
+
+        t = _best(again, 3)
+        info = solver.result.info
+        out[name] = t
+        out[name + "_iter"] = int(info.iter)
+        out[name + "_active"] = int(np.sum(np.abs(u1 + solver.result.x[:N]) > bound - 1e-6))
+    return out
+
+
+def _print_ipm(m: dict) -> None:
+    print(f"\nRiccati interior point (prototype estimate) vs PIQP, box-bounded inputs, N = {m['N']}:")
+    print(f"  one Newton step (factor + sweep): {_ms(m['newton_step'])}; x {m['iterations']} iterations ="
+          f" {_ms(m['ipm_estimate'])}")
+    for name in ("piqp",):
+        per_iter = m[name] / max(m[name + '_iter'], 1)
+        print(f"  {name:<16} {_ms(m[name])} per trial ({m[name + '_iter']} iterations, {_ms(per_iter)} each;"
+              f" {m[name + '_active']} bounds active); estimate / {name} = {m['ipm_estimate'] / m[name]:.3g}")
 
 
 if __name__ == "__main__":
