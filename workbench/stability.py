@@ -719,7 +719,9 @@ def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q
         if t1 is not None:
             T1 = _LowerToeplitz(t1)
             m1, starts[1] = (T1.mv, T1.rmv), T1.peak_start()
-    if m1 is None:
+    causal = all(f.lower for f in factors)
+    asym, scale = np.inf, 1.0
+    if m1 is None and not causal:  # (a causal map takes its diagonal blocks, symmetric or not)
         asym = _asymmetry(*m0, n)
         scale = np.linalg.norm(m0[0](np.ones(n))) / np.sqrt(n) + 1.0
         if asym <= SYMMETRY_RTOL * scale and n <= SYMMETRIC_DENSE_SIZE:
@@ -732,7 +734,7 @@ def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q
     if m1 is not None:
         n1, e1, _ = _golub_kahan(*m1, n, start=starts[1])
         norm, norm_err = norm + n1, norm_err + e1
-    if all(f.lower for f in factors):  # causal: block lower triangular, eigenvalues of the diagonal blocks
+    if causal:  # block lower triangular: the eigenvalues of the diagonal blocks
         dG, dL0 = fG.diagonal(), fL0.diagonal()
         if fQ is None:
             D0 = np.eye(ny) - dG @ dL0
@@ -750,7 +752,7 @@ def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q
             comp = np.block([[D0, D1], [np.broadcast_to(np.eye(m), D0.shape), np.zeros_like(D0)]])
             rho = float(np.max(np.abs(np.linalg.eigvals(comp))))
         return _result(rho, 0.0, norm, norm_err, "triangular", Q, "lanczos")
-    if m1 is None and asym <= SYMMETRY_RTOL * scale:  # a long symmetric map: rho = ||M|| (Bauer-Fike: within 2 ||K||)
+    if asym <= SYMMETRY_RTOL * scale:  # a long symmetric map: rho = ||M|| (Bauer-Fike: within 2 ||K||)
         return _result(norm, norm_err + 2 * asym, norm, norm_err, "symmetric", Q, "lanczos")
     dense = _dense_criteria(G, L0, L1, Q, norm=False)  # a non-causal, non-symmetric map: dense eigenvalues (O(N^3))
     return _result(dense.spectral_radius, 0.0, norm, norm_err, dense.method, Q, "lanczos")

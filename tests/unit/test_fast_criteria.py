@@ -300,3 +300,13 @@ def test_check_row_verdicts_widen_by_the_stated_errors():
     loose = _verdicts(row, True, 1000, MARGIN, 0.0, 5 * MARGIN)
     assert loose["asymptotic"] == "converges" and loose["monotone"] == "marginal"
     assert loose["tolerance"] == MARGIN  # the row keeps the margin it states; only the verdict widened
+
+
+def test_a_diagonal_map_is_triangular_not_symmetric():
+    """Causal and symmetric (a static plant, a P-type gain): the diagonal decides, no dense eigenvalues."""
+    G = np.diag(np.linspace(0.5, 1.5, N_LONG))
+    res = lifted_criteria(G, 0.8 * np.eye(N_LONG))
+    assert res.method == "triangular" and res.norm_method == "lanczos"
+    want = np.max(np.abs(1 - 0.8 * np.diag(G)))
+    assert res.spectral_radius == pytest.approx(want, rel=1e-14)
+    assert res.induced_norm == pytest.approx(want, rel=1e-10)
