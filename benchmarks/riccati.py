@@ -170,6 +170,9 @@ def ratios(quick: bool) -> list[dict]:
     (quick: 1e3, 1e4; the limit then applies at the largest N measured), and the interior-point estimate
     against PIQP at N = 1e4 (:func:`ipm_estimate`, for information)."""
     sizes = (1000, 10000) if quick else (1000, 10000, 100000)
+    tiny = wb.lift(PLANT, 5)  # compile (or load) the kernels first: the factor times below are then the work
+    W = block_weights("bench", "W", 1.0, 5, 1, definite=True)
+    RiccatiSweep(lifted_programme(tiny, W, W, None, "sparse", lambda Y, Eu: []), tiny, W, W).solve(np.ones(5), np.ones(5))
     rows = []
     for N in sizes:
         m = measure(N, repeats=15 if N <= 10000 else 7)
@@ -263,7 +266,7 @@ def ipm_estimate(N: int, iterations: int = 15, bound: float = 1.5) -> dict:
     e2, u2 = e.reshape(N, 1), u.reshape(N, 1)
 
     def step():
-        factor(ricc.A, ricc.B, Qxx, Nxv, Rvv, N, P, K, L)
+        factor(ricc.A, ricc.B, Qxx, Nxv, Rvv, N, P, K, L, *ricc._sizes[:2])
         sweep(ricc.A, ricc.B, K, L, ricc._WC, ricc._WD, ricc._S, e2, u2, lifted.r, p2, z[:N].reshape(N, 1),
               z[N:].reshape(T, nx), True, *ricc._sizes)
 

@@ -45,8 +45,10 @@ checks the sweep and :class:`~workbench.convex.BandedKKT`; they are computed whe
 (:class:`SweepSolution`), as the certificate is.
 
 The sweeps are loops over time with small dense operations, compiled by numba
-(:mod:`workbench._jit`); without numba the same functions run as Python (about 100x slower: the
-banded LAPACK solve is then the faster path, :func:`compiled`).
+(:mod:`workbench._jit`), one version per ``(nx, nu, ny)``; without numba the same functions run as
+Python, 40 ms per trial at N = 1e3 on the 3-state plant of ``benchmarks/riccati.py`` where the banded
+LAPACK solve takes 1 ms: without numba, choose :class:`~workbench.convex.BandedKKT` (:func:`compiled`).
+Measured there at N = 1e5: the sweep 3.5 ms per trial, BandedKKT 40 ms, a bare SISO sweep 3 ms.
 """
 
 from __future__ import annotations
@@ -70,17 +72,17 @@ def compiled() -> bool:
 # ---------------------------------------------------------------------------- kernels
 @_jit.njit
 def _factor(A: np.ndarray, B: np.ndarray, Qxx: np.ndarray, Nxv: np.ndarray, Rvv: np.ndarray, N: int,
-            P: np.ndarray, K: np.ndarray, L: np.ndarray) -> int:
+            P: np.ndarray, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple) -> int:
     r"""The backward Riccati recursion of the module docstring, in place.
 
     ``A`` ``(1 or T, nx, nx)``, ``B`` ``(1 or T, nx, nu)`` (constant or per transition ``t -> t+1``),
     ``Qxx`` ``(T+1, nx, nx)``, ``Nxv`` ``(N, nx, nu)``, ``Rvv`` ``(N, nu, nu)``. Fills ``P`` ``(T+2, nx, nx)``
     (``P[T+1] = 0``), the gains ``K`` ``(N, nu, nx)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)``
     of :math:`H^{vv}_t`. Returns -1, or the first time ``t`` whose :math:`H^{vv}_t` is not positive definite.
+    ``sx``, ``su``: the sizes as tuples (see :func:`_sweep`).
     """
     T = P.shape[0] - 2
-    nx = P.shape[1]
-    nu = K.shape[1]
+    nx, nu = len(sx), len(su)
     PA = np.zeros((nx, nx))
     PB = np.zeros((nx, nu))
     Hvx = np.zeros((nu, nx))
@@ -406,14 +408,14 @@ class RiccatiSweep:
         factor = _factor if self.compiled else _factor.py_func
         self._sweep = _sweep if self.compiled else _sweep.py_func
         self._costates = _costates if self.compiled else _costates.py_func
-        bad = factor(self.A, self.B, Qxx, Nxv, np.ascontiguousarray(Rvv), N, self.P, self.K, self.L)
+        self._sizes = ((0,) * nx, (0,) * nu, (0,) * ny)  # compile-time sizes of the kernels (see _sweep)
+        bad = factor(self.A, self.B, Qxx, Nxv, np.ascontiguousarray(Rvv), N, self.P, self.K, self.L, *self._sizes[:2])
         if bad >= 0:
             raise SolverFailure(f"{owner}: the Riccati recursion lost definiteness at time {bad} (H_vv = D^T Q D + R + S"
                                 " + B^T P B not positive definite to round-off); are the weights badly scaled?")
         # the per-trial data terms, one block when constant in time (less memory to stream through)
         self._WC, self._WD, self._S = (_compact(W) for W in (WC, WD, S_))
         self._p2 = np.zeros((2, nx))
-        self._sizes = ((0,) * nx, (0,) * nu, (0,) * ny)  # compile-time sizes of the sweeps (see _sweep)
         self.factor_time = time.perf_counter() - t0
 
     @staticmethod
