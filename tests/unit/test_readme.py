@@ -33,7 +33,8 @@ def test_readme_noilc_example_is_right():
     ns: dict = {}
     exec(compile(blocks[1], "README.md", "exec"), ns)
     op, u = ns["op"], ns["u"]
-    assert op.method_ == "cvxpy" and op.status_ == "optimal"
+    # input and rate bounds are stage-wise: the default solver ("auto") takes PIQP
+    assert op.method_ == "piqp" and op.backend_ == "PIQP" and op.status_ == "optimal"
     assert op.certificate_.max_residual < 1e-6
     assert u.min() >= -10 - 1e-7 and u.max() <= 10 + 1e-7
     assert np.abs(np.diff(u[:, 0])).max() <= 0.3 + 1e-7
