@@ -23,7 +23,9 @@ Three families of criteria.
 2. **Lifted criteria** over a finite trial, for any operator with lifted matrices
    :math:`u_{k+1} = Q(u_k + L_0 e_k + L_1 e_{k-1})`: the spectral radius of the trial-to-trial map
    (asymptotic convergence) and its induced 2-norm (monotone convergence); with ``Q`` those of the
-   input map :math:`Q(I - L_0 G)`.
+   input map :math:`Q(I - L_0 G)`. Long trials need no :math:`O(N^3)` work for causal laws: the radius from
+   the diagonal blocks, the norm by Golub-Kahan-Lanczos with FFT products, its accuracy stated
+   (:func:`lifted_criteria`).
 
 3. **Kim and Bien's conditions** :math:`\|I - \Gamma C B\| \le \rho < 1` (eqs. (9), (23)) with the
    two-trial recursion :math:`x_{k+2} \le r x_{k+1} + s x_k` in a :math:`\lambda`-norm
