@@ -36,12 +36,14 @@ def available() -> bool:
     return _STATE["numba"] is not None
 
 
-def notice(what: str, fallback: str) -> None:
-    """One line on stderr, once per ``what``: the compiled path is missing and ``fallback`` runs instead."""
+def notice(what: str, fallback: str, reason: str | None = None) -> None:
+    """One line on stderr, once per ``what``: the compiled path is missing (for ``reason``; by default numba's
+    absence or ``WORKBENCH_NO_JIT``) and ``fallback`` runs instead."""
     if what in _NOTICED:
         return
     _NOTICED.add(what)
-    reason = "WORKBENCH_NO_JIT is set" if os.environ.get("WORKBENCH_NO_JIT") else "numba is not installed"
+    if reason is None:
+        reason = "WORKBENCH_NO_JIT is set" if os.environ.get("WORKBENCH_NO_JIT") else "numba is not installed"
     print(f"workbench: {what}: {reason}; using {fallback}", file=sys.stderr)
 
 

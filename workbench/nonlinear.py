@@ -46,6 +46,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from . import _jit
 from ._validation import as_real_array, as_trial_signal, check_shape, positive_float, positive_int
 from .exceptions import (
     ArgumentTypeError,
@@ -622,7 +623,6 @@ COMPILE_FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 _LIBRARIES: dict[str, Any] = {}  # content hash of the C source -> ctypes library, or the reason it failed
 _TEMPDIRS: list[Any] = []  # private build directories when the disk cache cannot be used
-_NOTICED: set[str] = set()
 
 _DRIVER = r"""
 /* The trial loop (workbench.nonlinear.CompiledRK4Trial): N periods, each with the sampled feedback
@@ -730,10 +730,7 @@ def compiled_unavailable() -> str | None:
 
 def compile_notice(what: str, reason: str, fallback: str) -> None:
     """One line on stderr, once per ``what``: the compiled path is missing for ``reason``; ``fallback`` runs."""
-    if what in _NOTICED:
-        return
-    _NOTICED.add(what)
-    print(f"workbench: {what}: {reason}; using {fallback}", file=sys.stderr)
+    _jit.notice(what, fallback, reason)
 
 
 def cache_dir() -> Path | None:

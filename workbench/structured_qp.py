@@ -22,12 +22,12 @@ checks it with the same arithmetic as the cvxpy path.
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
 import scipy.sparse as sp
 
+from . import _jit
 from .convex import ConstraintFamily, ProgrammeChecks, QuadraticProgramme, Solution, check_status
 from .exceptions import ArgumentError, SolverFailure
 
@@ -46,14 +46,9 @@ SIDE_RATIO = 2.0**20
 INACCURATE_TOLERANCE = 1e-5
 
 
-_NOTICED: set[str] = set()
-
-
 def notice(what: str, reason: str, fallback: str) -> None:
     """One line on stderr, once per ``what``: the PIQP path is missing for ``reason``; ``fallback`` runs."""
-    if what not in _NOTICED:
-        _NOTICED.add(what)
-        print(f"workbench: {what}: {reason}; using {fallback}", file=sys.stderr)
+    _jit.notice(what, fallback, reason)
 
 
 def piqp_available() -> bool:

@@ -218,7 +218,7 @@ def test_auto_takes_piqp_where_it_applies():
 
 def test_auto_without_piqp_falls_back_with_a_notice(monkeypatch, capsys):
     monkeypatch.setattr(norm_optimal, "piqp_available", lambda: False)
-    monkeypatch.setattr("workbench.structured_qp._NOTICED", set())
+    monkeypatch.setattr("workbench._jit._NOTICED", set())
     lifted = lift(random_plant(np.random.default_rng(6), 2, 1), 30)
     op = NormOptimal(Q=1.0, R=1e-2, bounds=(-0.5, 0.5)).design(lifted)
     assert op.backend_ == "cvxpy/CLARABEL"

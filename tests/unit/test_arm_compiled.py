@@ -39,7 +39,7 @@ def private_cache(cache_home, monkeypatch):
     """Compiled libraries under a temporary cache home, never the user's; the JIT switch off; notices afresh."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(cache_home))
     monkeypatch.delenv("WORKBENCH_NO_JIT", raising=False)
-    monkeypatch.setattr(nl, "_NOTICED", set())
+    monkeypatch.setattr("workbench._jit._NOTICED", set())
 
 
 def perturbed_arm(seed: int, gravity: float) -> TwoLinkArm:
