@@ -4,7 +4,7 @@ Run by hand: ``.venv/bin/python benchmarks/riccati.py [--quick] [--ipm]`` (``--i
 interior-point estimate, in more detail). The plant is the one of
 ``benchmarks/noilc.py`` (1/(s+1)^3 sampled at 10 ms: 3 states, one input, relative degree 1), Q = 1,
 R = 1e-3. Timed per trial (the factorisation is design work, never timed here), the smallest of several
-repeats (CPU time, single-threaded work):
+repeats (CPU time, single-threaded work; the paths timed in turn, round after round):
 
 * the yardstick: a minimal numba sweep written below for this SISO plant (constant weights, gains
   precomputed by the backward Riccati recursion, only the backward feed-forward and forward sweeps timed;
@@ -113,6 +113,20 @@ def _best(fn, repeats: int) -> float:
     return best
 
 
+def _interleaved(fns: dict, repeats: int) -> dict:
+    """The smallest CPU time of each ``fns[name]()`` over ``repeats`` rounds that call every one in turn: a
+    change of load during the run then weighs on every side alike. In each round a path runs once untimed
+    just before its timed call, so that it is timed with warm caches, as by consecutive repeats."""
+    best = dict.fromkeys(fns, np.inf)
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            fn()
+            t0 = time.process_time()
+            fn()
+            best[name] = min(best[name], time.process_time() - t0)
+    return best
+
+
 def measure(N: int, repeats: int) -> dict:
     """All timings of one trial length: per-trial seconds of each path and the agreement of their du."""
     gains, sweep = _yardstick_kernels()
@@ -126,27 +140,29 @@ def measure(N: int, repeats: int) -> dict:
 
     _, K, h = gains(A, B, C, Q_WEIGHT, R_WEIGHT, N)
     v, x = np.empty(N), np.empty((N, A.shape[0]))
-    t_yard = _best(lambda: sweep(A, B, C, Q_WEIGHT, K, h, ev, v, x), repeats)
+    sweep(A, B, C, Q_WEIGHT, K, h, ev, v, x)
     du_yard = v.copy()
 
     op = wb.NormOptimal(Q=Q_WEIGHT, R=R_WEIGHT).design(lifted)
     solver_name = type(op._solver).__name__ if op._solver is not None else op.method_
-    t_update = _best(lambda: op.update(u, e), repeats)
     du_update = op.update(u, e)[:, 0] - uv
-
     Qb = block_weights("bench", "Q", Q_WEIGHT, N, 1, definite=False)
     Rb = block_weights("bench", "R", R_WEIGHT, N, 1, definite=True)
     qp = lifted_programme(lifted, Qb, Rb, None, "sparse", lambda Y, Eu: [])
     banded = BandedKKT(qp)
-    t_banded = _best(lambda: banded.solve(uv, ev), repeats)
     sol_b = banded.solve(uv, ev)
     ricc = RiccatiSweep(qp, lifted, Qb, Rb)
-    t_ricc = _best(lambda: ricc.solve(uv, ev), repeats)
     sol_r = ricc.solve(uv, ev)
-
-    out = {"N": N, "yardstick": t_yard, "update": t_update, "update_solver": solver_name, "banded": t_banded,
-           "riccati": t_ricc, "banded_factor": banded.factor_time, "riccati_factor": ricc.factor_time,
-           "compiled": ricc.compiled}
+    fns = {"yardstick": lambda: sweep(A, B, C, Q_WEIGHT, K, h, ev, v, x), "update": lambda: op.update(u, e),
+           "banded": lambda: banded.solve(uv, ev), "riccati": lambda: ricc.solve(uv, ev)}
+    swapped = None
+    if solver_name == "BandedKKT":  # not wired yet: the same update with the sweep swapped in
+        swapped = wb.NormOptimal(Q=Q_WEIGHT, R=R_WEIGHT).design(lifted)
+        swapped._solver = RiccatiSweep(swapped.programme_, lifted, Qb, Rb)
+        fns["update_swapped"] = lambda: swapped.update(u, e)
+    out = _interleaved(fns, repeats)
+    out.update({"N": N, "update_solver": solver_name, "banded_factor": banded.factor_time,
+                "riccati_factor": ricc.factor_time, "compiled": ricc.compiled})
     scale = np.abs(du_yard).max()
     out["err_update"] = float(np.abs(du_update - du_yard).max() / scale)
     out["err_banded"] = float(np.abs(qp.input_of(sol_b.z) - du_yard).max() / scale)
@@ -154,10 +170,8 @@ def measure(N: int, repeats: int) -> dict:
     if N <= 20000:  # the certificate costs more than a solve: only where it is cheap
         out["cert_riccati"] = sol_r.certificate.max_residual
         out["cert_banded"] = sol_b.certificate.max_residual
-    if solver_name == "BandedKKT":  # not wired yet: the same update with the sweep swapped in
-        op._solver = ricc
-        out["update_swapped"] = _best(lambda: op.update(u, e), repeats)
-        out["err_swapped"] = float(np.abs(op.update(u, e)[:, 0] - uv - du_yard).max() / scale)
+    if swapped is not None:
+        out["err_swapped"] = float(np.abs(swapped.update(u, e)[:, 0] - uv - du_yard).max() / scale)
     return out
 
 

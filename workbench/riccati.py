@@ -313,7 +313,8 @@ class SweepSolution(Solution):
         d = self.__dict__
         lazy = d.pop("_costates", None)
         if lazy is not None:
-            d["_nu"] = lazy()
+            sweep, e, u, x = lazy
+            d["_nu"] = sweep.multipliers(e, u, x)
         return d.get("_nu")
 
     @nu.setter
@@ -449,7 +450,7 @@ class RiccatiSweep:
         wall = time.perf_counter() - t0
         sol = SweepSolution(self.qp, u, e, z, None, {}, "optimal", wall, wall)
         if T * nx:
-            sol.__dict__["_costates"] = lambda: self.multipliers(e2, u2, x)
+            sol.__dict__["_costates"] = (self, e2, u2, x)
         return sol
 
     def multipliers(self, e: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
