@@ -27,17 +27,14 @@ with :math:`Q^{xx}_t = C^T Q_i C` (:math:`t \ge r`), :math:`N_t = C^T Q_t D`,
     P_t = Q^{xx}_t + A_t^T P_{t+1} A_t + H^{vx\,T}_t K_t,
 
 which depends on the weights only: :meth:`RiccatiSweep.__init__` factors it once (``O(N n^3)``,
-each :math:`H^{vv}_t` by Cholesky). In closed-loop form, with :math:`A^{cl}_t = A_t + B_t K_t`, each
-trial is then one backward sweep for the feed-forward term,
+each :math:`H^{vv}_t` by Cholesky). Each trial is then one backward sweep for the feed-forward term,
 
 .. math::
 
-    k_t = -(H^{vv}_t)^{-1} (q^v_t + B_t^T p_{t+1}), \qquad
-    p_t = A^{cl\,T}_t p_{t+1} + q^x_t + K_t^T q^v_t,
+    g^v_t = q^v_t + B_t^T p_{t+1}, \quad k_t = -(H^{vv}_t)^{-1} g^v_t, \quad
+    p_t = q^x_t + A_t^T p_{t+1} + K_t^T g^v_t,
 
-and one forward sweep :math:`v_t = K_t x_t + k_t`, :math:`x_{t+1} = A^{cl}_t x_t + B_t k_t` (``O(N n^2)``;
-the data terms :math:`(H^{vv}_t)^{-1} B_t^T`, :math:`(H^{vv}_t)^{-1} D^T Q_t`, :math:`(H^{vv}_t)^{-1} S_t`,
-:math:`K_t^T D^T Q_t` and :math:`K_t^T S_t` are factored with the gains, by Cholesky solves).
+and one forward sweep :math:`v_t = K_t x_t + k_t`, :math:`x_{t+1} = A_t x_t + B_t v_t` (``O(N n^2)``).
 The costate :math:`\mu_t = P_t x_t + p_t` gives the multipliers of the dynamics rows of
 :math:`A_{eq}` in :func:`~workbench.convex.kkt_certificate`'s convention, :math:`\nu_t = -2 \mu_{t+1}`
 (the stationarity in :math:`x_{t+1}` of :math:`\|Mz - m\|^2 + \nu^T A_{eq} z`), so the same certificate
