@@ -16,7 +16,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["available", "njit", "notice"]
+__all__ = ["available", "loaded", "njit", "notice"]
 
 _STATE: dict[str, Any] = {}
 _NOTICED: set[str] = set()
@@ -34,6 +34,11 @@ def available() -> bool:
         else:
             _STATE["numba"] = sys.modules["numba"]
     return _STATE["numba"] is not None
+
+
+def loaded() -> bool:
+    """True if numba is already imported in this process (a compiled path then costs no import)."""
+    return "numba" in sys.modules
 
 
 def notice(what: str, fallback: str, reason: str | None = None) -> None:

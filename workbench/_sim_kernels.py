@@ -6,9 +6,9 @@ Every loop here is the plain recursion of a sampled plant
 
 written once as a numba kernel (:mod:`workbench._jit`: compiled on first call, cached on disk) and
 once as the NumPy loop the workbench has always used, which runs when numba is unavailable (one
-notice on stderr) and for short signals (below :data:`COMPILED_MIN_SAMPLES`, where importing numba
-would cost more than the loop). The two agree to round-off: the same operations, summed in
-another order.
+notice on stderr) and for short signals (below :data:`COMPILED_MIN_SAMPLES`, or
+:data:`COLD_MIN_SAMPLES` while numba is not yet loaded: importing it would cost more than the
+loop). The two agree to round-off: the same operations, summed in another order.
 
 Why not ``scipy.signal.lfilter`` for one input and one output? Its transfer-function coefficients
 lose accuracy where poles cluster: for :math:`1/(s+1)^3` sampled at 10 ms (a triple pole at
@@ -32,21 +32,33 @@ import numpy as np
 from . import _jit
 
 __all__ = [
-    "COMPILED_MIN_SAMPLES", "finite_signal", "markov", "markov_reference", "simulate", "simulate_reference", "trial_adjoint",
-    "trial_output", "use_compiled",
+    "COLD_MIN_SAMPLES", "COMPILED_MIN_SAMPLES", "finite_signal", "markov", "markov_reference", "simulate",
+    "simulate_reference", "trial_adjoint", "trial_output", "use_compiled", "worth_compiling",
 ]
 
 #: Signals shorter than this run the NumPy loop (a few milliseconds at most): the compiled loop would
 #: first cost the import of numba (about half a second) to a program that simulates only short trials.
 COMPILED_MIN_SAMPLES = 1000
+#: ... and so do signals shorter than this while numba is not yet loaded in the process: importing it and
+#: loading the cached kernels costs about 1-1.5 s here, the NumPy loop about 8 us per sample, so a check
+#: or a short study of trials of a few thousand samples is faster without it (``workbench check
+#: example_servo``, N = 1000, stays under 2 s). Once numba is loaded, every signal from
+#: COMPILED_MIN_SAMPLES up runs compiled.
+COLD_MIN_SAMPLES = 20000
 
 #: A Markov sequence stops early once every entry of ``A^k B`` is below this (the rest is zero).
 _MARKOV_STOP = 1e-300
 
 
+def worth_compiling(n: int) -> bool:
+    """True if a loop of ``n`` samples is long enough to run compiled (see :data:`COLD_MIN_SAMPLES`);
+    whether it can (numba present, not switched off) is :func:`workbench._jit.available`."""
+    return n >= COMPILED_MIN_SAMPLES and (n >= COLD_MIN_SAMPLES or _jit.loaded())
+
+
 def use_compiled(n: int, what: str) -> bool:
     """True if a loop of ``n`` samples runs compiled; tells the user once when numba is missing."""
-    if n < COMPILED_MIN_SAMPLES:
+    if not worth_compiling(n):
         return False
     if _jit.available():
         return True

@@ -200,13 +200,13 @@ class LiftedSystem:
 
     def _use_dense(self) -> bool:
         """The dense ``G`` when it is cached; else for short trials, unless the compiled simulation runs
-        (``N >= _sim_kernels.COMPILED_MIN_SAMPLES`` with numba: O(N) per product, where building ``G``
+        (:func:`_sim_kernels.worth_compiling` with numba: O(N) per product, where building ``G``
         for it would cost O(N^2))."""
         if "G" in self._cache:
             return True
         if self.N > DENSE_LIMIT:
             return False
-        if self.N >= _sim_kernels.COMPILED_MIN_SAMPLES and _jit.available():
+        if _sim_kernels.worth_compiling(self.N) and _jit.available():
             return False
         # a short trial whose dense G would not fit the budget takes the structured path too
         return 2 * dense_bytes(self.N * self.ny, self.N * self.nu) <= get_memory_budget()

@@ -125,7 +125,35 @@ def test_banded_solve_equals_cholesky_on_a_longer_trial():
     b_op = NormOptimal(Q=1.0, R=1e-3, formulation="sparse").design(lifted)
     b = b_op.update(u, e)
     np.testing.assert_allclose(b - u, a - u, rtol=0, atol=1e-8 * np.abs(a - u).max())
-    assert b_op._solver.kl <= 3 * (R2.nx + R2.nu)  # banded: no dense N x N matrix
+    assert b_op.method_ in ("banded", "riccati")  # the sweep once numba is loaded (test_riccati_sweep_is_...)
+    if b_op.method_ == "banded":
+        assert b_op._solver.kl <= 3 * (R2.nx + R2.nu)  # banded: no dense N x N matrix
+
+
+@pytest.mark.parametrize("numba", ["loaded", "cold", "off"])
+def test_unconstrained_long_trial_runs_the_riccati_sweep_when_compiled(numba, monkeypatch):
+    """Long trials take the compiled Riccati sweep (numba loaded, or a trial past COLD_MIN_SAMPLES); a short
+    trial before numba is loaded, or WORKBENCH_NO_JIT, the banded KKT solve; every path the same update."""
+    from workbench import _jit, _sim_kernels
+
+    if numba != "off" and not _jit.available():
+        pytest.skip("numba is not installed")
+    N = 1200
+    if numba == "cold":
+        monkeypatch.setattr(_jit, "loaded", lambda: False)
+    if numba == "off":
+        monkeypatch.setenv("WORKBENCH_NO_JIT", "1")
+    u, e = data(N, 1, 1, seed=14)
+    lifted = lift(R2, N)
+    op = NormOptimal(Q=1.0, R=1e-3, S=1e-4).design(lifted)
+    assert op.method_ == ("riccati" if numba == "loaded" else "banded")
+    assert op.backend_ == op.method_
+    ref = NormOptimal(Q=1.0, R=1e-3, S=1e-4, formulation="dense").design(lifted).update(u, e)
+    np.testing.assert_allclose(op.update(u, e) - u, ref - u, rtol=0, atol=1e-8 * np.abs(ref - u).max())
+    assert op.certificate_.max_residual < 1e-8
+    if numba == "cold":  # a trial long enough is worth the import
+        monkeypatch.setattr(_sim_kernels, "COLD_MIN_SAMPLES", N)
+        assert NormOptimal(Q=1.0, R=1e-3).design(lifted).method_ == "riccati"
 
 
 def test_lifted_matrices_only_for_the_linear_law():

@@ -35,6 +35,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .._sim_kernels import worth_compiling
 from .._validation import as_real_array
 from ..convex import (
     BandedKKT,
@@ -61,6 +62,8 @@ from ..exceptions import (
 )
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, unvec, vec
+from ..riccati import RiccatiSweep
+from ..riccati import compiled as riccati_compiled
 from ..structured_qp import PIQPProgramme, notice, piqp_available
 from .base import LearningOperator
 from .registry import register
@@ -188,7 +191,8 @@ class NormOptimal(LearningOperator):
     formulation_ : str
         ``"dense"`` or ``"sparse"``.
     method_ : str
-        ``"cholesky"``, ``"banded"`` (no solver), ``"cvxpy"`` or ``"piqp"``.
+        ``"cholesky"``, ``"banded"`` or ``"riccati"`` (no solver: the banded KKT solve, or the compiled Riccati
+        sweep of :mod:`workbench.riccati` on long trials), ``"cvxpy"`` or ``"piqp"``.
     backend_ : str
         What solves each update: ``"PIQP"``, ``"cvxpy/<SOLVER>"`` (e.g. ``"cvxpy/CLARABEL"``), or the
         ``method_`` of an unconstrained update.
@@ -263,7 +267,7 @@ class NormOptimal(LearningOperator):
         self._weights = (Q, R)
         self.programme_ = qp
         self.formulation_ = form
-        self._solver: ConvexProgramme | BandedKKT | None = None
+        self._solver: ConvexProgramme | PIQPProgramme | BandedKKT | RiccatiSweep | None = None
         self._cho = None
         self._L0: np.ndarray | None = None
         if not self.constrained and self.solver not in ("auto", "CLARABEL"):  # unused, but never ignored
@@ -292,11 +296,28 @@ class NormOptimal(LearningOperator):
             except np.linalg.LinAlgError as exc:
                 raise SolverFailure(f"{owner}: G^T Q G + R is not positive definite ({exc})") from exc
         else:
-            self.method_ = "banded"
-            self._solver = BandedKKT(qp)
+            self._solver = self._sweep(qp, lifted, Q, R, S)
+            self.method_ = "riccati" if self._solver is not None else "banded"
+            if self._solver is None:
+                self._solver = BandedKKT(qp)
         if not self.constrained:
             self.backend_ = self.method_
         self.setup_time_ = time.perf_counter() - t0
+
+    @staticmethod
+    def _sweep(qp: QuadraticProgramme, lifted: LiftedSystem, Q: np.ndarray, R: np.ndarray,
+               S: np.ndarray | None) -> RiccatiSweep | None:
+        """The compiled Riccati sweep of the unconstrained trial (:class:`~workbench.riccati.RiccatiSweep`),
+        or None for the banded KKT solve: on trials too short to be worth numba's import
+        (:func:`~workbench._sim_kernels.worth_compiling`), without numba, and where the sweep does not
+        apply (R only semidefinite, which the banded solve allows with Q > 0; a direct feedthrough D != 0
+        with r >= 1)."""
+        if not worth_compiling(lifted.N) or not riccati_compiled():
+            return None
+        try:
+            return RiccatiSweep(qp, lifted, Q, R, S)
+        except ArgumentError:
+            return None
 
     def _backend(self, qp: QuadraticProgramme, nu: int) -> str:
         """The solver of the constrained programme: ``"PIQP"`` or a cvxpy solver name (see ``solver``)."""
