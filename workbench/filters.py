@@ -268,9 +268,7 @@ class LearningFilter:
         n = positive_int("LearningFilter", "n", n)
         imp = np.zeros(n)
         imp[0] = 1.0
-        import scipy.signal as sig  # on first use: scipy.signal takes longer to import than numpy and scipy.linalg
-
-        return np.stack([sig.lfilter(b, a, imp) for b, a in self._causal_coefficients()], axis=1)
+        return np.stack([recursive_filter(b, a, imp) for b, a in self._causal_coefficients()], axis=1)
 
     def lifted(self, N: int, shift: int = 0) -> np.ndarray:
         r"""The ``(N, N * channels)`` matrix of the filter over one trial.
@@ -310,16 +308,14 @@ class LearningFilter:
             fwd = self.forward()
             return fwd.apply(fwd.apply(e_arr)[::-1])[::-1]
         m = self.lead - int(shift)
-        import scipy.signal as sig  # on first use, as in impulse_response
-
         out = np.zeros(N)
         for j, (b, a) in enumerate(self._causal_coefficients()):
             if m >= 0:
                 padded = np.concatenate([e_arr[:, j], np.zeros(m)])
-                out += sig.lfilter(b, a, padded)[m:]
+                out += recursive_filter(b, a, padded)[m:]
             else:
                 padded = np.concatenate([np.zeros(-m), e_arr[:, j]])
-                out += sig.lfilter(b, a, padded)[:N]
+                out += recursive_filter(b, a, padded)[:N]
         return out[:, None]
 
     def forward(self) -> LearningFilter:
@@ -335,6 +331,29 @@ class LearningFilter:
         label = f" {self.name!r}" if self.name else ""
         kind = ", zero-phase" if self.zero_phase else f", lead {self.lead}"
         return f"<LearningFilter{label}: {self.channels} channel(s){kind}, dt={self.dt:g}>"
+
+
+def recursive_filter(b: np.ndarray, a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    r"""The difference equation :math:`\sum_k a_k\, y(i-k) = \sum_k b_k\, x(i-k)` from rest (what
+    ``scipy.signal.lfilter(b, a, x)`` computes), ``a[0] != 0``.
+
+    The numerator is a convolution (``np.convolve``); the denominator is a lower-triangular banded Toeplitz
+    system solved by forward substitution (LAPACK ``dtbtrs``), which is the recursion itself, in O(N
+    ``len(a)``). Importing ``scipy.signal`` for ``lfilter`` costs more than a second (it pulls in
+    ``scipy.stats``): longer than every filter of a ``workbench check`` together.
+    """
+    b = np.asarray(b, dtype=float) / a[0]
+    a = np.asarray(a, dtype=float) / a[0]
+    x = np.asarray(x, dtype=float)
+    v = np.convolve(x, b)[: x.size] if x.size else np.zeros(0)
+    k = int(np.max(np.flatnonzero(a))) if a.size else 0
+    if k == 0 or x.size == 0:
+        return v
+    ab = np.repeat(a[: k + 1, None], x.size, axis=1)  # lower band storage: ab[j, i] = T[i + j, i] = a_j
+    y, info = sla.lapack.dtbtrs(ab, v[:, None], uplo="L")
+    if info != 0:  # a[0] = 1 on the diagonal: never singular
+        raise ArgumentError(f"recursive_filter: LAPACK dtbtrs info {info}")
+    return y[:, 0]
 
 
 def _is_poly_list(p) -> bool:

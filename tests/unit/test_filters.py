@@ -517,3 +517,22 @@ class TestControlInterop:
 
         with pytest.raises(CapabilityError, match="zero-phase"):
             q_filter({"cutoff": 5.0, "order": 2}, DT).to_control()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_recursive_filter_equals_scipy_lfilter(seed):
+    """Our difference-equation filter (convolution + banded forward substitution) against scipy.signal.lfilter,
+    on random stable filters of orders 0..5 with a[0] != 1 and trailing zeros in a."""
+    from workbench.filters import recursive_filter
+
+    rng = np.random.default_rng(seed)
+    order = seed
+    poles = rng.uniform(0.2, 0.95, order) * np.exp(1j * rng.uniform(0, np.pi, order))
+    poles = np.concatenate([poles[: order // 2], poles[: order // 2].conj(), np.abs(poles[order // 2: order])])
+    a = np.atleast_1d(np.real(np.poly(poles))) * rng.uniform(0.5, 2.0)
+    a = np.concatenate([a, np.zeros(seed % 2)])
+    b = rng.standard_normal(rng.integers(1, 5))
+    x = rng.standard_normal(3000)
+    ref = sig.lfilter(b, a, x)
+    np.testing.assert_allclose(recursive_filter(b, a, x), ref, rtol=0, atol=1e-11 * np.abs(ref).max())
+    assert recursive_filter(b, a, np.zeros(0)).shape == (0,)

@@ -35,6 +35,9 @@ def loaded_after(statement: str) -> list[str]:
     "from workbench import Plant, lift",
     "from workbench import Plant, lift, LearningFilter, LiftedSystem, PType",
     "import workbench; workbench.__version__; dir(workbench)",
+    # filtering a trial needs no scipy.signal (workbench.filters.recursive_filter), nor numba on a short one
+    "import numpy as np\nfrom workbench import LearningFilter\n"
+    "LearningFilter.from_tf([1.0], [1.0, -0.5], dt=0.1).apply(np.ones((4, 1)))",
 ])
 def test_light_imports_leave_the_heavy_libraries_out(statement):
     assert loaded_after(statement) == []
@@ -42,8 +45,7 @@ def test_light_imports_leave_the_heavy_libraries_out(statement):
 
 @pytest.mark.parametrize(("statement", "heavy"), [
     ("from workbench.simulation import TwoLinkArm", "casadi"),
-    ("import numpy as np\nfrom workbench import LearningFilter\n"
-     "LearningFilter.from_tf([1.0], [1.0, -0.5], dt=0.1).apply(np.ones((4, 1)))", "scipy.signal"),
+    ("from workbench.filters import q_filter\nq_filter({'order': 2, 'cutoff': 5.0}, 0.01)", "scipy.signal"),
     ("from workbench import Plant; Plant.from_tf([1.0], [1.0, 1.0]).to_control()", "control"),
 ])
 def test_probe_sees_a_heavy_library_once_it_is_used(statement, heavy):
