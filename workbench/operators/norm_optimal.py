@@ -169,7 +169,9 @@ class NormOptimal(LearningOperator):
         General linear inequalities :math:`F\, \mathrm{vec}(u_{k+1}) \le g` (dense or sparse ``F``).
     solver : str
         The solver of the constrained programme: ``"auto"`` (PIQP where it applies, else cvxpy + clarabel;
-        see Notes), ``"PIQP"`` (forced; ``solver_options`` are PIQP settings) or a cvxpy solver name
+        see Notes), ``"PIQP"`` (forced; ``solver_options`` are PIQP settings), ``"RICCATI_IPM"`` (opt-in: the
+        Riccati-factored interior point of :class:`~workbench.riccati_ipm.RiccatiIPM` for stage-wise constraints,
+        which hands a trial it cannot solve to PIQP; PIQP without numba, with a notice) or a cvxpy solver name
         (``"CLARABEL"``, ``"OSQP"``, ...).
     formulation : {"auto", "dense", "sparse"}
         ``"auto"`` is ``"sparse"``: the banded KKT solve without constraints, the sparse
@@ -192,10 +194,10 @@ class NormOptimal(LearningOperator):
         ``"dense"`` or ``"sparse"``.
     method_ : str
         ``"cholesky"``, ``"banded"`` or ``"riccati"`` (no solver: the banded KKT solve, or the compiled Riccati
-        sweep of :mod:`workbench.riccati` on long trials), ``"cvxpy"`` or ``"piqp"``.
+        sweep of :mod:`workbench.riccati` on long trials), ``"cvxpy"``, ``"piqp"`` or ``"riccati_ipm"``.
     backend_ : str
-        What solves each update: ``"PIQP"``, ``"cvxpy/<SOLVER>"`` (e.g. ``"cvxpy/CLARABEL"``), or the
-        ``method_`` of an unconstrained update.
+        What solves each update: ``"PIQP"``, ``"RICCATI_IPM"``, ``"cvxpy/<SOLVER>"`` (e.g.
+        ``"cvxpy/CLARABEL"``), or the ``method_`` of an unconstrained update.
     programme_ : QuadraticProgramme
     setup_time_ : float
     Attributes set by ``update``
@@ -270,7 +272,7 @@ class NormOptimal(LearningOperator):
         self._solver: ConvexProgramme | PIQPProgramme | BandedKKT | RiccatiSweep | None = None
         self._cho = None
         self._L0: np.ndarray | None = None
-        if not self.constrained and self.solver not in ("auto", "CLARABEL"):  # unused, but never ignored
+        if not self.constrained and self.solver not in ("auto", "CLARABEL", "RICCATI_IPM"):  # unused, never ignored
             if self.solver == "PIQP":
                 if not piqp_available():
                     raise ChoiceError(f"{owner}: solver 'PIQP' needs the piqp package, which does not import")
@@ -282,13 +284,21 @@ class NormOptimal(LearningOperator):
                                       f" solver; installed: {', '.join(cp.installed_solvers())}")
         if self.constrained:
             backend = self._backend(qp, nu)
-            if backend == "PIQP":
+            if backend == "RICCATI_IPM":
+                from .. import riccati_ipm
+            if backend == "RICCATI_IPM" and not riccati_ipm.compiled():
+                notice("NormOptimal: solver 'RICCATI_IPM'", "its kernels need numba", "PIQP")
+                backend = "PIQP"
+            if backend == "RICCATI_IPM":  # opt-in: the Riccati-factored interior point (workbench.riccati_ipm)
+                self.method_ = "riccati_ipm"
+                self._solver = riccati_ipm.RiccatiIPM(qp, dict(self.solver_options or {}))
+            elif backend == "PIQP":
                 self.method_ = "piqp"
                 self._solver = PIQPProgramme(qp, dict(self.solver_options or {}))
             else:
                 self.method_ = "cvxpy"
                 self._solver = ConvexProgramme(qp, backend, dict(self.solver_options or {}))
-            self.backend_ = "PIQP" if backend == "PIQP" else f"cvxpy/{backend}"
+            self.backend_ = backend if backend in ("PIQP", "RICCATI_IPM") else f"cvxpy/{backend}"
         elif form == "dense":
             self.method_ = "cholesky"
             try:

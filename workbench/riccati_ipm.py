@@ -1,0 +1,658 @@
+r"""The constrained norm-optimal trial by a primal-dual interior point whose Newton steps are Riccati sweeps.
+
+The sparse programme of :func:`~workbench.convex.lifted_programme` is a linear-quadratic optimal-control
+problem: with the stage vector :math:`Z_t = (X_t, v_t)`, :math:`X_t` the state :math:`\Delta x(t)` (and,
+with rate bounds, the previous input :math:`w_t = \Delta u(t-1)` as an extra state), :math:`v_t = \Delta u(t)`,
+
+.. math::
+
+    \min \sum_{t=0}^{T} \tfrac12 Z_t^T H_t Z_t + q_t^T Z_t \quad \text{s.t.} \quad
+    X_{t+1} = A_t X_t + B_t v_t,\ X_0 = 0, \qquad a_k^T Z_{t_k} \le b_k \ (k = 1..m),
+
+with :math:`H_t, q_t` the stage blocks of :math:`P, q` and one inequality row per finite side of every
+constraint family (``l - o <= A z`` as :math:`-A z \le -(l - o)`). An input bound is a row on :math:`v_t`, a
+rate bound on :math:`u(t) - u(t-1)` a row on :math:`(w_t, v_t)` with :math:`w_{t+1} = v_t` (so no row couples
+two stages; the offset :math:`D u_k` of the rate family carries the trial's :math:`u_k`), an output bound a row
+on :math:`C x_t` (``r >= 1``, ``D = 0``) or :math:`C x_t + D v_t` (``r = 0``).
+
+**The interior point** is Mehrotra's predictor-corrector (Nocedal and Wright, *Numerical Optimization*,
+2nd ed., section 16.6; Wright, *Primal-Dual Interior-Point Methods*, 1997) on
+:math:`G z + s = b`, :math:`s, \lambda \ge 0`, with the iterates kept on the dynamics (they start at
+:math:`z = 0` and every direction is a trajectory of the homogeneous dynamics). Eliminating
+:math:`ds = -r_p - G\,dz` and :math:`d\lambda = \Sigma (G\,dz + r_p) - r_c / s`, :math:`\Sigma = \Lambda S^{-1}`,
+each Newton system is the equality-constrained QP
+
+.. math::
+
+    \min_{dz} \tfrac12 dz^T (H + G^T \Sigma G)\, dz + \big(H z + q + G^T (\lambda + \Sigma r_p - r_c / s)\big)^T dz
+    \quad \text{s.t. the dynamics},
+
+whose stage Hessians are :math:`H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T`: one backward Riccati factorisation
+(:func:`_factor`, the recursion of :mod:`workbench.riccati` with the cross term :math:`H^{Xv}_t`; each
+:math:`H^{vv}_t` by Cholesky, ``O(N n^3)``) and, for the predictor and the corrector, two backward/forward
+sweeps (:func:`_solve`, ``O(N n^2)``) on the same factors (Rao, Wright and Rawlings, "Application of interior-
+point methods to model predictive control", JOTA 99, 1998). The multipliers of the dynamics come from the
+stationarity in the states, backwards (:func:`_costate`), so :func:`~workbench.convex.kkt_certificate`
+checks the solution as it checks PIQP's.
+
+The data are scaled by :math:`\sigma` as :class:`~workbench.structured_qp.PIQPProgramme` scales them, and the
+iteration stops on PIQP's default tolerances (``eps_abs`` 1e-8, ``eps_rel`` 1e-9 on the primal and dual
+residuals, the same for the duality gap). A solve that does not converge within ``max_iter``, loses the
+definiteness of a stage, or looks infeasible (the multipliers grow without bound) is handed to
+:class:`~workbench.structured_qp.PIQPProgramme` for that trial (it diagnoses an infeasibility and names the
+families); ``delegations_`` counts them and ``last_delegation_`` gives the reason. The kernels are compiled by
+numba (:mod:`workbench._jit`); without numba the solver refuses to run (their Python loops are some 100x
+slower than PIQP) unless ``allow_python=True`` (the tests' cross-check of the kernels).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import _jit
+from .convex import ProgrammeChecks, QuadraticProgramme, Solution
+from .exceptions import ArgumentError, ArgumentTypeError, CapabilityError, OutOfRangeError
+from .structured_qp import SIDE_RATIO
+
+__all__ = ["DEFAULTS", "RiccatiIPM", "compiled"]
+
+#: the stopping tolerances (PIQP's defaults) and the iteration limit
+DEFAULTS: dict[str, float] = {"eps_abs": 1e-8, "eps_rel": 1e-9, "eps_duality_gap_abs": 1e-8,
+                              "eps_duality_gap_rel": 1e-9, "max_iter": 60}
+#: the fraction of the step to the boundary of the positive orthant (PIQP's tau)
+TAU = 0.99
+#: the largest barrier weight lambda / s in a factorisation (on the scaled data, whose Hessian is of order 1)
+SIGMA_MAX = 1e10
+#: multipliers beyond this (on the scaled data) mark a programme that looks infeasible: PIQP decides
+DIVERGENCE = 1e12
+
+
+def compiled() -> bool:
+    """True if the interior point's kernels run compiled (numba available and not switched off)."""
+    return _jit.available()
+
+
+# ---------------------------------------------------------------------------- kernels
+@_jit.njit
+def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, coef: np.ndarray, sig: np.ndarray, N: int,
+            Ht: np.ndarray, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple) -> int:
+    r"""The barrier-augmented Riccati factorisation, in place.
+
+    ``Ht`` ``(T+1, nZ, nZ)`` becomes :math:`H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T` (``kst`` the stage of each row,
+    ``coef`` ``(m, nZ)`` its coefficients, ``sig`` :math:`\Sigma`); then, backwards from :math:`V_{T+1} = 0`,
+
+    .. math:: Q_t = H^\Sigma_t + (A_t\ B_t)^T V_{t+1} (A_t\ B_t), \quad
+              K_t = -(Q^{vv}_t)^{-1} Q^{vX}_t, \quad V_t = Q^{XX}_t + Q^{Xv}_t K_t,
+
+    the gains ``K`` ``(N, nu, nX)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of :math:`Q^{vv}_t`.
+    ``A`` ``(1 or T, nX, nX)``, ``B`` ``(1 or min(N, T), nX, nu)``; ``sx``, ``su`` tuples of ``nX``, ``nu`` zeros
+    (compile-time sizes, as in :mod:`workbench.riccati`). Returns -1, or the first stage whose :math:`Q^{vv}_t` is
+    not positive definite.
+    """
+    T = Ht.shape[0] - 1
+    nX, nu = len(sx), len(su)
+    nZ = nX + nu
+    Ht[:] = H
+    for k in range(kst.shape[0]):
+        t = kst[k]
+        w = sig[k]
+        for i in range(nZ):
+            ci = coef[k, i]
+            if ci != 0.0:
+                wi = w * ci
+                for j in range(nZ):
+                    Ht[t, i, j] += wi * coef[k, j]
+    V = np.zeros((nX, nX))
+    PA = np.zeros((nX, nX))
+    PB = np.zeros((nX, nu))
+    Qxx = np.zeros((nX, nX))
+    Qxv = np.zeros((nX, nu))
+    Qvv = np.zeros((nu, nu))
+    for t in range(T, -1, -1):
+        ia = t if A.shape[0] > 1 else 0
+        ib = t if B.shape[0] > 1 else 0
+        nxt = t < T
+        hasv = t < N
+        for a in range(nX):
+            for b in range(nX):
+                Qxx[a, b] = Ht[t, a, b]
+            for j in range(nu):
+                Qxv[a, j] = Ht[t, a, nX + j]
+        for i in range(nu):
+            for j in range(nu):
+                Qvv[i, j] = Ht[t, nX + i, nX + j]
+        if nxt:
+            for a in range(nX):
+                for b in range(nX):
+                    s = 0.0
+                    for c in range(nX):
+                        s += V[a, c] * A[ia, c, b]
+                    PA[a, b] = s
+            for a in range(nX):
+                for b in range(nX):
+                    s = 0.0
+                    for c in range(nX):
+                        s += A[ia, c, a] * PA[c, b]
+                    Qxx[a, b] += s
+            if hasv:
+                for a in range(nX):
+                    for j in range(nu):
+                        s = 0.0
+                        for c in range(nX):
+                            s += V[a, c] * B[ib, c, j]
+                        PB[a, j] = s
+                for a in range(nX):
+                    for j in range(nu):
+                        s = 0.0
+                        for c in range(nX):
+                            s += A[ia, c, a] * PB[c, j]
+                        Qxv[a, j] += s
+                for i in range(nu):
+                    for j in range(nu):
+                        s = 0.0
+                        for c in range(nX):
+                            s += B[ib, c, i] * PB[c, j]
+                        Qvv[i, j] += s
+        if hasv:
+            # Cholesky Q^vv = L L^T of the symmetric part
+            for j in range(nu):
+                for m in range(j + 1):
+                    s = 0.5 * (Qvv[j, m] + Qvv[m, j])
+                    for c in range(m):
+                        s -= L[t, j, c] * L[t, m, c]
+                    if j == m:
+                        if not s > 1e-14 * abs(Qvv[j, j]):
+                            return t
+                        L[t, j, j] = np.sqrt(s)
+                    else:
+                        L[t, j, m] = s / L[t, m, m]
+                for m in range(j + 1, nu):
+                    L[t, j, m] = 0.0
+            # K = -(Q^vv)^{-1} Q^vX, column by column through L and L^T
+            for b in range(nX):
+                for j in range(nu):
+                    s = -Qxv[b, j]
+                    for c in range(j):
+                        s -= L[t, j, c] * K[t, c, b]
+                    K[t, j, b] = s / L[t, j, j]
+                for j in range(nu - 1, -1, -1):
+                    s = K[t, j, b]
+                    for c in range(j + 1, nu):
+                        s -= L[t, c, j] * K[t, c, b]
+                    K[t, j, b] = s / L[t, j, j]
+            for a in range(nX):
+                for b in range(nX):
+                    s = 0.0
+                    for j in range(nu):
+                        s += Qxv[a, j] * K[t, j, b]
+                    Qxx[a, b] += s
+        for a in range(nX):
+            for b in range(a + 1):
+                s = 0.5 * (Qxx[a, b] + Qxx[b, a])
+                V[a, b] = s
+                V[b, a] = s
+    return -1
+
+
+@_jit.njit
+def _solve(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, g: np.ndarray, N: int, dz: np.ndarray,
+           sx: tuple, su: tuple) -> None:
+    r"""The direction of one Newton system on the factors of :func:`_factor`: backwards from :math:`s_{T+1} = 0`,
+
+    .. math:: q^v_t = g^v_t + B_t^T s_{t+1}, \quad k_t = -(Q^{vv}_t)^{-1} q^v_t, \quad
+              s_t = g^X_t + A_t^T s_{t+1} + K_t^T q^v_t,
+
+    then forwards :math:`X_0 = 0`, :math:`v_t = K_t X_t + k_t`, :math:`X_{t+1} = A_t X_t + B_t v_t`. ``g`` and
+    ``dz`` are ``(T+1, nZ)`` stage arrays (``dz[t, nX:]`` is 0 for ``t >= N``)."""
+    T = g.shape[0] - 1
+    nX, nu = len(sx), len(su)
+    sv = np.zeros(nX)
+    sn = np.zeros(nX)
+    qv = np.zeros(nu)
+    xt = np.zeros(nX)
+    xn = np.zeros(nX)
+    for t in range(T, -1, -1):
+        ia = t if A.shape[0] > 1 else 0
+        ib = t if B.shape[0] > 1 else 0
+        nxt = t < T
+        for a in range(nX):
+            s = g[t, a]
+            if nxt:
+                for c in range(nX):
+                    s += A[ia, c, a] * sv[c]
+            sn[a] = s
+        if t < N:
+            for j in range(nu):
+                s = g[t, nX + j]
+                if nxt:
+                    for c in range(nX):
+                        s += B[ib, c, j] * sv[c]
+                qv[j] = s
+            for j in range(nu):
+                s = -qv[j]
+                for c in range(j):
+                    s -= L[t, j, c] * dz[t, nX + c]
+                dz[t, nX + j] = s / L[t, j, j]
+            for j in range(nu - 1, -1, -1):
+                s = dz[t, nX + j]
+                for c in range(j + 1, nu):
+                    s -= L[t, c, j] * dz[t, nX + c]
+                dz[t, nX + j] = s / L[t, j, j]
+            for a in range(nX):
+                s = 0.0
+                for j in range(nu):
+                    s += K[t, j, a] * qv[j]
+                sn[a] += s
+        else:
+            for j in range(nu):
+                dz[t, nX + j] = 0.0
+        for a in range(nX):
+            sv[a] = sn[a]
+    for a in range(nX):
+        xt[a] = 0.0
+    for t in range(T + 1):
+        ia = t if A.shape[0] > 1 else 0
+        ib = t if B.shape[0] > 1 else 0
+        for a in range(nX):
+            dz[t, a] = xt[a]
+        if t < N:
+            for j in range(nu):
+                s = dz[t, nX + j]
+                for a in range(nX):
+                    s += K[t, j, a] * xt[a]
+                dz[t, nX + j] = s
+        if t < T:
+            for a in range(nX):
+                s = 0.0
+                for b in range(nX):
+                    s += A[ia, a, b] * xt[b]
+                if t < N:
+                    for j in range(nu):
+                        s += B[ib, a, j] * dz[t, nX + j]
+                xn[a] = s
+            for a in range(nX):
+                xt[a] = xn[a]
+
+
+@_jit.njit
+def _hmul(H: np.ndarray, z: np.ndarray, out: np.ndarray) -> None:
+    """``out[t] = H[t] z[t]``, stage by stage."""
+    T1, nZ = z.shape
+    for t in range(T1):
+        for i in range(nZ):
+            s = 0.0
+            for j in range(nZ):
+                s += H[t, i, j] * z[t, j]
+            out[t, i] = s
+
+
+@_jit.njit
+def _gmul(kst: np.ndarray, coef: np.ndarray, z: np.ndarray, out: np.ndarray) -> None:
+    """``out = G z``: ``out[k] = coef[k] . z[kst[k]]``."""
+    nZ = coef.shape[1]
+    for k in range(kst.shape[0]):
+        t = kst[k]
+        s = 0.0
+        for i in range(nZ):
+            s += coef[k, i] * z[t, i]
+        out[k] = s
+
+
+@_jit.njit
+def _gtmul(kst: np.ndarray, coef: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
+    """``out = G^T w`` as a stage array (overwritten)."""
+    out[:] = 0.0
+    nZ = coef.shape[1]
+    for k in range(kst.shape[0]):
+        t = kst[k]
+        wk = w[k]
+        for i in range(nZ):
+            out[t, i] += coef[k, i] * wk
+
+
+@_jit.njit
+def _costate(A: np.ndarray, B: np.ndarray, grad: np.ndarray, N: int, nu_eq: np.ndarray, rv: np.ndarray,
+             sx: tuple, su: tuple) -> None:
+    r"""The multipliers :math:`\nu_t` of the dynamics rows :math:`X_{t+1} - A_t X_t - B_t v_t = 0` that make the
+    stationarity in the states exact, backwards: :math:`\nu_{t-1} = A_t^T \nu_t - g^X_t` (:math:`\nu_T = 0`), and
+    the remaining stationarity residual in the inputs, :math:`r^v_t = g^v_t - B_t^T \nu_t` (``grad`` the gradient
+    :math:`H z + q + G^T \lambda` as a stage array; ``nu_eq`` ``(T, nX)``, ``rv`` ``(N, nu)``)."""
+    T = grad.shape[0] - 1
+    nX, nu = len(sx), len(su)
+    for t in range(T, 0, -1):
+        ia = t if A.shape[0] > 1 else 0
+        for a in range(nX):
+            s = -grad[t, a]
+            if t < T:
+                for c in range(nX):
+                    s += A[ia, c, a] * nu_eq[t, c]
+            nu_eq[t - 1, a] = s
+    for t in range(N):
+        ib = t if B.shape[0] > 1 else 0
+        for j in range(nu):
+            s = grad[t, nX + j]
+            if t < T:
+                for c in range(nX):
+                    s -= B[ib, c, j] * nu_eq[t, c]
+            rv[t, j] = s
+
+
+def _compact(W: np.ndarray) -> np.ndarray:
+    """``(n, p, q)`` blocks as one ``(1, p, q)`` block when all are equal (contiguous either way)."""
+    if W.shape[0] > 1 and np.array_equal(W, np.broadcast_to(W[:1], W.shape)):
+        W = W[:1]
+    return np.ascontiguousarray(W)
+
+
+def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
+    """The largest :math:`\\alpha` with :math:`v + \\alpha\\, dv \\ge 0` (``v > 0``; inf when ``dv >= 0``)."""
+    neg = dv < 0
+    if not np.any(neg):
+        return np.inf
+    return float(np.min(-v[neg] / dv[neg]))
+
+
+def _inf(v: np.ndarray) -> float:
+    return float(np.abs(v).max()) if v.size else 0.0
+
+
+# ---------------------------------------------------------------------------- the solver
+class RiccatiIPM(ProgrammeChecks):
+    r"""A stage-wise :class:`~workbench.convex.QuadraticProgramme` solved by a Riccati-factored interior point;
+    the interface of :class:`~workbench.structured_qp.PIQPProgramme`.
+
+    Parameters
+    ----------
+    qp : QuadraticProgramme
+        The ``"sparse"`` programme of :func:`~workbench.convex.lifted_programme` (time-varying dynamics
+        included), whose objective does not couple stages (refused: ``D != 0`` with relative degree ``r > 0``)
+        and whose constraint rows each involve one stage: the variables of one time, plus the input of the
+        time before (input, rate and output bounds; stage-wise general inequalities). Another family raises
+        ``ArgumentError`` naming it.
+    solver_options : dict, optional
+        ``eps_abs``, ``eps_rel``, ``eps_duality_gap_abs``, ``eps_duality_gap_rel`` (PIQP's defaults,
+        :data:`DEFAULTS`) and ``max_iter`` (60); another name is refused.
+    allow_python : bool
+        Run the kernels' Python functions without numba (slow: for tests); otherwise ``CapabilityError``.
+
+    Attributes
+    ----------
+    build_time, compile_time : float
+        The stage data's extraction (s); the first solve's wall time (compilation or the disk cache's load).
+    iterations_ : int
+        Interior-point iterations of the last solve.
+    delegations_ : int
+        Solves handed to PIQP (:class:`~workbench.structured_qp.PIQPProgramme`); ``last_delegation_`` says why.
+    """
+
+    solver = "RICCATI_IPM"
+
+    def __init__(self, qp: QuadraticProgramme, solver_options: dict | None = None, allow_python: bool = False) -> None:
+        owner = "RiccatiIPM"
+        t0 = time.perf_counter()
+        self.compiled = compiled()
+        if not self.compiled and not allow_python:
+            raise CapabilityError(f"{owner}: the interior point's kernels need numba (not installed, or WORKBENCH_NO_JIT"
+                                  " is set); use PIQPProgramme")
+        self.options = self._checked_options(owner, solver_options or {})
+        k = (lambda f: f) if self.compiled else (lambda f: f.py_func)
+        self._factor, self._solve, self._costate = k(_factor), k(_solve), k(_costate)
+        self._hmul, self._gmul, self._gtmul = k(_hmul), k(_gmul), k(_gtmul)
+        self.qp = qp
+        if qp.formulation != "sparse":
+            raise ArgumentError(f"{owner}: qp must be the 'sparse' formulation of lifted_programme (z = (du, dx));"
+                                f" got {qp.formulation!r}")
+        if qp.A_eq is None or qp.A_eq.shape[0] == 0:
+            raise ArgumentError(f"{owner}: the programme has no dynamics rows (a plant without states): use PIQP")
+        n, n_in = qp.n, qp.n_input
+        N = int(qp.z_time[n_in - 1]) + 1 if n_in else 0
+        if N == 0 or n_in % N:
+            raise ArgumentError(f"{owner}: cannot read the trial's inputs from the programme ({n_in} input variables)")
+        nu = n_in // N
+        T = int(qp.z_time[-1])
+        nx = (n - n_in) // T if T > 0 else 0
+        if T <= 0 or nx * T != n - n_in or qp.A_eq.shape[0] != T * nx:
+            raise ArgumentError(f"{owner}: the programme's states ({n - n_in} variables, {qp.A_eq.shape[0]} dynamics rows)"
+                                f" are not T x nx of lifted_programme")
+        self.N, self.T, self.nx, self.nu = N, T, nx, nu
+        j = np.arange(n)
+        is_in = j < n_in
+        st = np.where(is_in, j // nu, (j - n_in) // max(nx, 1) + 1)  # the stage of every variable
+        # the constraint rows first: do any of them need the previous input as a state?
+        fams = []
+        aug = False
+        for fam in qp.families:
+            A = sp.csr_matrix(fam.A)
+            if A.shape[1] != n:
+                raise ArgumentError(f"{owner}: the {fam.name} family has {A.shape[1]} columns; the programme {n}")
+            rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+            cols = A.indices
+            t_row = np.zeros(A.shape[0], dtype=np.int64)
+            np.maximum.at(t_row, rows, st[cols])
+            same = st[cols] == t_row[rows]
+            prev = is_in[cols] & (st[cols] == t_row[rows] - 1)
+            if not np.all(same | prev):
+                bad = int(rows[np.argmax(~(same | prev))])
+                raise ArgumentError(f"{owner}: the {fam.name} family is not stage-wise (its row {bad} couples variables"
+                                    " of times more than one apart, or a state with an earlier time): use PIQP or cvxpy")
+            aug = aug or bool(np.any(prev & ~same))
+            fams.append((fam, A, rows, cols, t_row, same))
+        nX = nx + (nu if aug else 0)
+        nZ = nX + nu
+        self.nX, self.nZ, self.augmented = nX, nZ, aug
+        self._st = st
+        self._loc = np.where(is_in, nX + j % nu, (j - n_in) % max(nx, 1))  # the place in its stage vector
+        self._stage_dynamics(owner, qp, aug)
+        self._stage_objective(owner, qp)
+        # one inequality row a_k^T Z_{t_k} <= b_k per finite side
+        kst, coef, self._sides = [], [], []
+        m = 0
+        for fam, A, rows, cols, t_row, same in fams:
+            loc = np.where(same, self._loc[cols], nx + cols % nu)
+            dense = np.zeros((A.shape[0], nZ))
+            np.add.at(dense, (rows, loc), A.data)
+            lo_rows, hi_rows = np.flatnonzero(np.isfinite(fam.lower)), np.flatnonzero(np.isfinite(fam.upper))
+            lo_idx, hi_idx = m + np.arange(lo_rows.size), m + lo_rows.size + np.arange(hi_rows.size)
+            m += lo_rows.size + hi_rows.size
+            kst += [t_row[lo_rows], t_row[hi_rows]]
+            coef += [-dense[lo_rows], dense[hi_rows]]
+            self._sides.append((fam, lo_rows, lo_idx, hi_rows, hi_idx))
+        self.m = m
+        self._kst = np.ascontiguousarray(np.concatenate(kst) if kst else np.zeros(0), dtype=np.int64)
+        self._coef = np.ascontiguousarray(np.concatenate(coef) if coef else np.zeros((0, nZ)), dtype=float)
+        self._sizes = ((0,) * nX, (0,) * nu)
+        self._Ht = np.empty((T + 1, nZ, nZ))
+        self._K = np.zeros((N, nu, nX))
+        self._L = np.zeros((N, nu, nu))
+        self._fallback = None
+        self.delegations_ = 0
+        self.last_delegation_: str | None = None
+        self.iterations_ = 0
+        self.build_time = time.perf_counter() - t0
+        self.compile_time: float | None = None
+
+    @staticmethod
+    def _checked_options(owner: str, options: dict) -> dict:
+        out = dict(DEFAULTS)
+        for key, value in dict(options).items():
+            if key not in DEFAULTS:
+                raise ArgumentError(f"{owner}: unknown setting {key!r}; known: {', '.join(sorted(DEFAULTS))}")
+            if key == "max_iter":
+                if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                    raise ArgumentTypeError(f"{owner}: max_iter must be an int; got {type(value).__name__}")
+                if value < 1:
+                    raise OutOfRangeError(f"{owner}: max_iter must be >= 1; got {value}")
+            elif not (isinstance(value, int | float | np.floating) and value > 0 and np.isfinite(value)):
+                raise OutOfRangeError(f"{owner}: {key} must be a positive number; got {value!r}")
+            out[key] = value
+        return out
+
+    def _stage_dynamics(self, owner: str, qp: QuadraticProgramme, aug: bool) -> None:
+        r"""``A_t``, ``B_t`` from the rows :math:`\Delta x(t+1) - A_t \Delta x(t) - B_t \Delta u(t) = 0` of ``A_eq``,
+        with the previous input :math:`w_{t+1} = v_t` appended to the state when ``aug``."""
+        N, T, nx, nu, nX, n_in = self.N, self.T, self.nx, self.nu, self.nX, qp.n_input
+        E = sp.coo_matrix(qp.A_eq)
+        t, a = E.row // nx, E.row % nx
+        col_st, col_loc = self._st[E.col], self._loc[E.col]
+        is_in = E.col < n_in
+        ident = ~is_in & (col_st == t + 1)
+        on_a = ~is_in & (col_st == t)
+        on_b = is_in & (col_st == t)
+        if not np.all(ident | on_a | on_b):
+            raise ArgumentError(f"{owner}: A_eq is not the dynamics of lifted_programme (a row couples other times)")
+        eye = np.zeros((T, nx, nx))
+        np.add.at(eye, (t[ident], a[ident], col_loc[ident]), E.data[ident])
+        if not np.array_equal(eye, np.broadcast_to(np.eye(nx), eye.shape)):
+            raise ArgumentError(f"{owner}: A_eq is not the dynamics of lifted_programme (dx(t+1) without coefficient 1)")
+        Aa = np.zeros((T, nX, nX))
+        np.add.at(Aa, (t[on_a], a[on_a], col_loc[on_a]), -E.data[on_a])
+        nB = min(N, T)
+        Ba = np.zeros((nB, nX, nu))
+        sel = on_b & (t < nB)
+        np.add.at(Ba, (t[sel], a[sel], col_loc[sel] - nX), -E.data[sel])
+        if aug:
+            Ba[:, nx:, :] = np.eye(nu)
+        self._A, self._B = _compact(Aa), _compact(Ba)
+
+    def _stage_objective(self, owner: str, qp: QuadraticProgramme) -> None:
+        """The stage blocks ``H_t`` of ``P``; refuses an objective that couples two stages."""
+        P = sp.coo_matrix(qp.P)
+        sr, sc = self._st[P.row], self._st[P.col]
+        if np.any(sr != sc):
+            raise ArgumentError(f"{owner}: the objective couples the input of one time with the state of another (a plant"
+                                " with D != 0 and relative degree r > 0): not a stage cost; use PIQP")
+        H = np.zeros((self.T + 1, self.nZ, self.nZ))
+        np.add.at(H, (sr, self._loc[P.row], self._loc[P.col]), P.data)
+        self._H = H
+
+    # ------------------------------------------------------------------ solving
+    def _data(self, u: np.ndarray, e: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        r"""The scale :math:`\sigma` (as :meth:`PIQPProgramme._data`), the linear term as a stage array and the
+        rows' sides ``b``, both divided by :math:`\sigma`."""
+        qp = self.qp
+        m = qp.target(u, e)
+        b = np.empty(self.m)
+        sides = []
+        for fam, lo_rows, lo_idx, hi_rows, hi_idx in self._sides:
+            o = fam.offset(u, e)
+            lo, hi = fam.lower - o, fam.upper - o
+            b[lo_idx], b[hi_idx] = -lo[lo_rows], hi[hi_rows]
+            sides.append((None, lo, None, hi))
+        sigma = self.scale_of(m, sides)
+        big = _inf(b)
+        if big > SIDE_RATIO * sigma:  # the bound on sides / sigma of PIQPProgramme._data
+            sigma = float(2.0 ** np.round(np.log2(big / SIDE_RATIO)))
+        q = np.zeros((self.T + 1, self.nZ))
+        q[self._st, self._loc] = qp.linear(u, e) / sigma
+        b /= sigma
+        return sigma, q, b
+
+    def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
+        r"""The optimum for ``(u_k, e_k)`` (:math:`z = \sigma \hat z`, the multipliers :math:`\sigma \hat\lambda`, as
+        :meth:`PIQPProgramme.solve`); handed to PIQP when the interior point does not converge."""
+        t0 = time.perf_counter()
+        first = self.compile_time is None
+        sigma, q, b = self._data(u, e)
+        self.scale_ = sigma
+        out = self._ipm(q, b)
+        if isinstance(out, str):
+            return self._delegate(u, e, out)
+        Z, lam, nu_eq = out
+        qp = self.qp
+        z = sigma * Z[self._st, self._loc]
+        nu = sigma * nu_eq[:, : self.nx].reshape(-1)
+        mult = {}
+        for fam, lo_rows, lo_idx, hi_rows, hi_idx in self._sides:
+            lam_l, lam_h = np.zeros(fam.lower.size), np.zeros(fam.upper.size)
+            lam_l[lo_rows], lam_h[hi_rows] = sigma * lam[lo_idx], sigma * lam[hi_idx]
+            mult[fam.name] = (lam_l, lam_h)
+        wall = time.perf_counter() - t0
+        if first:
+            self.compile_time = wall
+        return Solution(qp, u, e, z, nu, mult, "optimal", wall, wall)
+
+    def _delegate(self, u: np.ndarray, e: np.ndarray, reason: str) -> Solution:
+        """This trial on PIQP (set up on the first delegation), which diagnoses an infeasibility."""
+        from .structured_qp import PIQPProgramme
+
+        self.delegations_ += 1
+        self.last_delegation_ = reason
+        if self._fallback is None:
+            self._fallback = PIQPProgramme(self.qp)
+        return self._fallback.solve(u, e)
+
+    def _ipm(self, q: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str:
+        """Mehrotra's predictor-corrector on the scaled data (see the module docstring): ``(Z, lambda, nu)`` as stage
+        arrays, or the reason it stopped without an optimum."""
+        opt = self.options
+        A, B, H, kst, coef, N = self._A, self._B, self._H, self._kst, self._coef, self.N
+        K, L, Ht, sizes = self._K, self._L, self._Ht, self._sizes
+        m = self.m
+        shape = q.shape
+        Z = np.zeros(shape)
+        Hz, Gt, g, dZ = np.empty(shape), np.empty(shape), np.empty(shape), np.empty(shape)
+        Gz, Gdz = np.empty(m), np.empty(m)
+        nu_eq, rv = np.zeros((self.T, self.nX)), np.empty((N, self.nu))
+
+        def direction(grad: np.ndarray, w: np.ndarray) -> None:
+            """dZ, G dZ of the Newton system with gradient grad + G^T w (on the current factors)."""
+            self._gtmul(kst, coef, w, Gt)
+            np.add(grad, Gt, out=g)
+            self._solve(A, B, K, L, g, N, dZ, *sizes)
+            self._gmul(kst, coef, dZ, Gdz)
+
+        # the starting point (Nocedal and Wright, section 16.6): the affine step from z = 0, s = lambda = 1
+        s, lam = np.ones(m), np.ones(m)
+        if self._factor(A, B, H, kst, coef, lam / s, N, Ht, K, L, *sizes) >= 0:
+            return "a stage's Hessian is not positive definite at the starting point"
+        rp = s - b  # G z + s - b at z = 0
+        direction(q, lam / s * rp)  # the gradient q + G^T lambda plus G^T (Sigma r_p - lambda)
+        Z[:] = dZ
+        # s + ds = s - r_p - G dz and lambda + d lambda = Sigma (G dz + r_p) (Sigma = 1), moved to at least 1
+        s, lam = np.maximum(1.0, np.abs(s - rp - Gdz)), np.maximum(1.0, np.abs(Gdz + rp))
+        for it in range(int(opt["max_iter"])):
+            self.iterations_ = it
+            self._hmul(H, Z, Hz)
+            self._gtmul(kst, coef, lam, Gt)
+            grad = Hz + q + Gt
+            self._costate(A, B, grad, N, nu_eq, rv, *sizes)
+            self._gmul(kst, coef, Z, Gz)
+            rp = Gz + s - b
+            zHz, qz, bl = float(np.vdot(Z, Hz)), float(np.vdot(q, Z)), float(b @ lam)
+            p_ok = _inf(rp) <= opt["eps_abs"] + opt["eps_rel"] * max(_inf(Gz), _inf(s), _inf(b))
+            d_ok = _inf(rv) <= opt["eps_abs"] + opt["eps_rel"] * max(_inf(Hz), _inf(q), _inf(Gt))
+            gap_ok = abs(zHz + qz + bl) <= opt["eps_duality_gap_abs"] + opt["eps_duality_gap_rel"] * max(
+                abs(zHz), abs(qz), abs(bl))
+            if p_ok and d_ok and gap_ok:
+                return Z, lam, nu_eq
+            if m and _inf(lam) > DIVERGENCE:
+                return f"the multipliers diverge (iteration {it}): the programme looks infeasible"
+            mu = float(s @ lam) / m if m else 0.0
+            # the barrier weights, capped: beyond SIGMA_MAX the Schur complements of the factorisation lose the weights'
+            # digits (eps Sigma > R); a capped row takes s~ = lambda / Sigma for s in the Newton system
+            sig = np.minimum(lam / s, SIGMA_MAX)
+            s_t = lam / sig
+            if self._factor(A, B, H, kst, coef, sig, N, Ht, K, L, *sizes) >= 0:
+                return f"a stage's Hessian lost positive definiteness at iteration {it}"
+            # predictor: r_c = s lambda, so r_c / s = lambda
+            direction(grad, sig * rp - s * lam / s_t)
+            ds = -rp - Gdz
+            dl = sig * (Gdz + rp) - s * lam / s_t
+            a_aff = min(1.0, _max_step(s, ds), _max_step(lam, dl))
+            mu_aff = float((s + a_aff * ds) @ (lam + a_aff * dl)) / m if m else 0.0
+            centre = (mu_aff / mu) ** 3 if mu > 0 else 0.0
+            # corrector: r_c = s lambda + ds_aff dl_aff - centre mu
+            rc_s = (s * lam + ds * dl - centre * mu) / s_t
+            direction(grad, sig * rp - rc_s)
+            ds = -rp - Gdz
+            dl = sig * (Gdz + rp) - rc_s
+            alpha = min(1.0, TAU * min(_max_step(s, ds), _max_step(lam, dl)))
+            if alpha < 1e-10:
+                return f"the step vanished at iteration {it}"
+            Z += alpha * dZ
+            s += alpha * ds
+            lam += alpha * dl
+        return f"no convergence within max_iter = {opt['max_iter']} iterations"
