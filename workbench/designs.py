@@ -181,10 +181,10 @@ def check_case(case: DesignCase, history: History | None = None, tolerance: floa
         Q = op.lifted_q() if q is not None and hasattr(op, "lifted_q") else None
         lc = lifted_criteria(case.lifted.G, L0, L1, **({} if Q is None else {"Q": Q}), N=case.lifted.N)
         row["spectral_radius"], row["induced_norm"] = lc.spectral_radius, lc.induced_norm
-        errors = (lc.spectral_radius_error, lc.induced_norm_error)
-    else:
-        errors = (0.0, 0.0)
-    row.update(_verdicts(row, bool(tags.causal), case.lifted.N, tolerance, *errors))
+        # how the radius was found ("bound": the induced norm's upper bound on it) and each value's stated error
+        row["spectral_radius_method"] = lc.method
+        row["spectral_radius_error"], row["induced_norm_error"] = lc.spectral_radius_error, lc.induced_norm_error
+    row.update(_verdicts(row, bool(tags.causal), case.lifted.N, tolerance))
     if history is not None:
         row["max_input"] = float(np.max(history.max_input)) if history.n_trials else None
         row["input_growth"] = history.input_growth is not None
@@ -192,14 +192,16 @@ def check_case(case: DesignCase, history: History | None = None, tolerance: floa
     return row
 
 
-def _verdicts(row: Mapping[str, Any], causal: bool, N: int | None, tolerance: float, rho_error: float = 0.0,
-              norm_error: float = 0.0) -> dict[str, Any]:
+def _verdicts(row: Mapping[str, Any], causal: bool, N: int | None, tolerance: float) -> dict[str, Any]:
     """``asymptotic``, ``monotone``, ``tolerance``, ``reason`` and ``converges`` from a row's numbers; each verdict's
-    margin widened by the stated error of its value (an iterative induced norm: ``LiftedCriteria.induced_norm_error``),
-    so that a value the iteration cannot place on one side of 1 is ``marginal``."""
+    margin widened by the stated error of its value (the row's ``spectral_radius_error`` / ``induced_norm_error``: an
+    iterative induced norm's, ``LiftedCriteria.induced_norm_error``), so that a value the iteration cannot place on
+    one side of 1 is ``marginal``."""
     crit, rho, norm = row.get("criterion"), row.get("spectral_radius"), row.get("induced_norm")
+    rho_error, norm_error = row.get("spectral_radius_error") or 0.0, row.get("induced_norm_error") or 0.0
     asym = None if rho is None and crit is None else asymptotic_verdict(
-        spectral_radius=rho, criterion=crit, causal=causal, N=N, tolerance=_widened(tolerance, rho_error))
+        spectral_radius=rho, criterion=crit, causal=causal, N=N, tolerance=_widened(tolerance, rho_error),
+        bound=row.get("spectral_radius_method") == "bound")
     mono = None if norm is None and crit is None else monotone_verdict(
         induced_norm=norm, criterion=crit, causal=causal, N=N, tolerance=_widened(tolerance, norm_error))
     return {"converges": None if asym is None else asym.converges,
@@ -219,6 +221,13 @@ def _worst(rows: list[dict[str, Any]], causal: bool, tolerance: float) -> dict[s
     for key in ("criterion", "spectral_radius", "induced_norm"):
         vals = [r[key] for r in rows if r.get(key) is not None]
         out[key] = max(vals) if len(vals) == len(rows) else None  # not a worst case unless every member has it
+    for key in ("spectral_radius_error", "induced_norm_error"):  # the widest stated error widens the worst case
+        if any(key in r for r in rows):
+            out[key] = max(r.get(key) or 0.0 for r in rows)
+    if out["spectral_radius"] is not None:  # the worst radius is a bound if the member that gave it reported one
+        worst = max(rows, key=lambda r: r["spectral_radius"])
+        if "spectral_radius_method" in worst:
+            out["spectral_radius_method"] = worst["spectral_radius_method"]
     out["converges"] = None
     out["plant"] = f"worst of the set ({len(rows)})"
     out.update(_verdicts(out, causal, first["N"], tolerance))

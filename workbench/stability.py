@@ -520,8 +520,11 @@ class LiftedCriteria:
     method : str
         How the eigenvalues were found: ``"triangular"`` (exactly, from the diagonal blocks, when the
         maps are block lower triangular, i.e. causal), ``"symmetric"`` (a symmetric map, e.g. norm-optimal
-        ILC's :math:`I - G (G^T G + R)^{-1} G^T`: its spectral radius is its induced norm) or ``"eig"`` (dense
-        eigenvalues; for highly non-normal maps these carry rounding errors of the size of the pseudospectra).
+        ILC's :math:`I - G (G^T G + R)^{-1} G^T`: its spectral radius is its induced norm), ``"bound"`` (a long
+        non-causal map whose induced norm certifies convergence: ``spectral_radius`` is then the upper bound
+        :math:`\rho \le \|M_0\|_2` (two-trial laws: :math:`(a + \sqrt{a^2 + 4b})/2` with :math:`a, b` the two
+        norms), not an eigenvalue) or ``"eig"`` (dense eigenvalues; for highly non-normal maps these carry
+        rounding errors of the size of the pseudospectra).
     map : str
         ``"error"`` (:math:`I - G L_0`) or ``"input"`` (:math:`Q (I - L_0 G)`, with a Q-filter).
     norm_method : str
@@ -616,7 +619,9 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     * the induced norm by Golub-Kahan-Lanczos (:func:`_golub_kahan`) with matrix-free products, by FFT for block
       Toeplitz factors (an LTI plant's ``G``, a filter's ``L0``: :math:`O(N \log N)` each), to the relative
       accuracy :data:`NORM_RTOL`, stated in ``induced_norm_error``;
-    * only a non-causal, non-symmetric map still takes dense eigenvalues (``"eig"``).
+    * a non-causal, non-symmetric map whose induced norm certifies convergence reports the norm's bound on its
+      spectral radius (``"bound"``); only where that bound does not decide does it take dense eigenvalues
+      (``"eig"``).
 
     ``method="dense"`` forms the map and takes LAPACK's eigenvalues and SVD (the reference). ``N``: the trial
     length (default: inferred from the shapes, which suits one input and one output; give it for MIMO, whose
@@ -733,6 +738,7 @@ def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q
             rho = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (M0 + M0.T)))))
             return _result(rho, asym, rho, asym, "symmetric", Q, "dense")
     norm, norm_err, _ = _golub_kahan(*m0, n, start=starts[0])
+    n0, e0 = norm, norm_err
     if m1 is not None:
         n1, e1, _ = _golub_kahan(*m1, n, start=starts[1])
         norm, norm_err = norm + n1, norm_err + e1
@@ -756,7 +762,17 @@ def _structured_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None, Q
         return _result(rho, 0.0, norm, norm_err, "triangular", Q, "lanczos")
     if asym <= SYMMETRY_RTOL * scale:  # a long symmetric map: rho = ||M|| (Bauer-Fike: within 2 ||K||)
         return _result(norm, norm_err + 2 * asym, norm, norm_err, "symmetric", Q, "lanczos")
-    dense = _dense_criteria(G, L0, L1, Q, norm=False)  # a non-causal, non-symmetric map: dense eigenvalues (O(N^3))
+    # a non-causal, non-symmetric map. Its norm bounds its spectral radius: rho(M0) <= ||M0||, and a two-trial
+    # eigenvalue obeys |l|^2 <= a |l| + b (a, b the two norms), so |l| <= (a + sqrt(a^2 + 4 b)) / 2. When that bound
+    # already certifies convergence, it is the answer; the dense eigenvalues (O(N^3)) of such a highly non-normal
+    # map carry rounding errors of the size of its pseudospectra anyway (a map and its transpose can differ by
+    # orders of magnitude). Otherwise (the bound does not decide): dense eigenvalues.
+    a = norm + norm_err if m1 is None else n0 + e0
+    b = 0.0 if m1 is None else n1 + e1
+    bound = 0.5 * (a + np.sqrt(a * a + 4.0 * b))
+    if _state(bound, "y", "n") == "y":
+        return _result(bound, 0.0, norm, norm_err, "bound", Q, "lanczos")
+    dense = _dense_criteria(G, L0, L1, Q, norm=False)
     return _result(dense.spectral_radius, 0.0, norm, norm_err, dense.method, Q, "lanczos")
 
 

@@ -129,7 +129,8 @@ def _phrase(what: str, v: float, state: State, tol: float) -> str:
 
 
 def asymptotic_verdict(spectral_radius: float | None = None, criterion: float | None = None, *,
-                       causal: bool | None = None, N: int | None = None, tolerance: float = MARGIN) -> Verdict:
+                       causal: bool | None = None, N: int | None = None, tolerance: float = MARGIN,
+                       bound: bool = False) -> Verdict:
     r"""Asymptotic convergence: the finite trial's spectral radius decides, the frequency criterion is the
     long-trial view (see the module docstring).
 
@@ -146,6 +147,9 @@ def asymptotic_verdict(spectral_radius: float | None = None, criterion: float | 
         The trial length, named in the reason.
     tolerance : float
         The margin around 1 (:data:`MARGIN`).
+    bound : bool
+        ``spectral_radius`` is an upper bound on the radius (the induced norm's, ``LiftedCriteria.method ==
+        "bound"``), not an eigenvalue: the reason says so.
 
     Raises
     ------
@@ -168,7 +172,8 @@ def asymptotic_verdict(spectral_radius: float | None = None, criterion: float | 
     state = classify(rho, tol)
     words = {"converges": "converges", "marginal": "marginal (the slowest error mode barely contracts: no"
              " verdict within the tolerance)", "fails": "fails (an error mode grows from trial to trial)"}[state]
-    reason = f"{_phrase('spectral radius', rho, state, tol)}: {words}"
+    what = "spectral radius <= induced norm" if bound else "spectral radius"
+    reason = f"{_phrase(what, rho, state, tol)}: {words}"
     if crit is not None:
         cstate = classify(crit, tol)
         trial = f"this {N}-sample trial" if N else "this finite trial"

@@ -120,6 +120,26 @@ def test_non_causal_non_symmetric_map_keeps_dense_eigenvalues():
     _agree(fast, ref)
 
 
+@pytest.mark.parametrize("two_trial", [False, True])
+def test_non_causal_map_with_a_contracting_norm_reports_the_norm_bound(two_trial):
+    """A non-causal, non-symmetric map whose induced norm is below 1: the spectral radius is reported as the bound
+    rho <= ||M0|| (two-trial: (a + sqrt(a^2 + 4b)) / 2), which holds against the dense eigenvalues and gives the same
+    verdicts; no dense eigenvalue problem is solved."""
+    a = np.real(np.poly([0.9, 0.5 + 0.3j, 0.5 - 0.3j]))
+    tr = lift(Plant.from_tf([1.0], a, dt=0.01), N_LONG)  # all-pole: G^-1 is banded
+    G = tr.G
+    L0 = 0.5 * np.linalg.inv(G) + 0.1 / np.linalg.norm(G, 2) * np.eye(N_LONG, k=1)  # one super-diagonal: non-causal
+    L1 = 0.1 * np.linalg.inv(G) if two_trial else None
+    fast, ref = lifted_criteria(G, L0, L1), lifted_criteria(G, L0, L1, method="dense")
+    assert fast.method == "bound" and ref.method == "eig" and fast.norm_method == "lanczos"
+    assert ref.spectral_radius <= fast.spectral_radius < 1 - MARGIN
+    if not two_trial:
+        lo, hi = fast.induced_norm_bounds
+        assert fast.spectral_radius == pytest.approx(hi, rel=1e-12)
+    assert fast.induced_norm == pytest.approx(ref.induced_norm, rel=1e-8)
+    assert fast.asymptotic_state == ref.asymptotic_state and fast.monotone_state == ref.monotone_state
+
+
 @pytest.mark.parametrize(("p", "q"), [(1, 1), (2, 1), (1, 2), (2, 3)])
 def test_fft_products_of_block_toeplitz_factors_match_dense(p, q):
     rng = np.random.default_rng(p * 10 + q)
@@ -297,9 +317,23 @@ def test_check_row_verdicts_widen_by_the_stated_errors():
     row = {"criterion": None, "spectral_radius": 1.0 - 3 * MARGIN, "induced_norm": 1.0 - 3 * MARGIN}
     sharp = _verdicts(row, True, 1000, MARGIN)
     assert sharp["asymptotic"] == sharp["monotone"] == "converges" and sharp["converges"] is True
-    loose = _verdicts(row, True, 1000, MARGIN, 0.0, 5 * MARGIN)
+    loose = _verdicts({**row, "spectral_radius_error": 0.0, "induced_norm_error": 5 * MARGIN}, True, 1000, MARGIN)
     assert loose["asymptotic"] == "converges" and loose["monotone"] == "marginal"
     assert loose["tolerance"] == MARGIN  # the row keeps the margin it states; only the verdict widened
+    bound = _verdicts({**row, "spectral_radius_method": "bound"}, False, 1000, MARGIN)
+    assert "spectral radius <= induced norm" in bound["reason"] and "spectral radius <=" not in sharp["reason"]
+
+
+def test_worst_of_a_plant_set_keeps_the_widest_error_and_the_bound():
+    from workbench.designs import _worst
+
+    rows = [{"design": "d", "kind": "k", "T": 0.01, "N": 1000, "criterion": None, "spectral_radius": r,
+             "induced_norm": r, "spectral_radius_error": 0.0, "induced_norm_error": err, "spectral_radius_method": m}
+            for r, err, m in ((0.5, 5 * MARGIN, "triangular"), (1.0 - 3 * MARGIN, 0.0, "bound"))]
+    out = _worst(rows, False, MARGIN)
+    assert out["induced_norm_error"] == 5 * MARGIN and out["spectral_radius_method"] == "bound"
+    assert out["monotone"] == "marginal" and out["asymptotic"] == "converges"
+    assert "spectral radius <= induced norm" in out["reason"]
 
 
 def test_a_diagonal_map_is_triangular_not_symmetric():
