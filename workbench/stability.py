@@ -831,17 +831,13 @@ class _Factor:
 
     def _spectra(self) -> tuple[int, np.ndarray, np.ndarray]:
         if self._fft is None:
-            import scipy.fft as sfft
-
-            L = sfft.next_fast_len(3 * self.N - 2, real=True)
-            self._fft = (L, sfft.rfft(self._t, n=L, axis=0), sfft.rfft(self._t[::-1].transpose(0, 2, 1), n=L, axis=0))
+            L = _fast_len(3 * self.N - 2)
+            self._fft = (L, np.fft.rfft(self._t, n=L, axis=0), np.fft.rfft(self._t[::-1].transpose(0, 2, 1), n=L, axis=0))
         return self._fft
 
     def _conv(self, spec: np.ndarray, L: int, x: np.ndarray, width: int) -> np.ndarray:
-        import scipy.fft as sfft
-
-        X = sfft.rfft(x.reshape(self.N, -1), n=L, axis=0)
-        y = sfft.irfft(np.einsum("kab,kb->ka", spec, X), n=L, axis=0)
+        X = np.fft.rfft(x.reshape(self.N, -1), n=L, axis=0)
+        y = np.fft.irfft(np.einsum("kab,kb->ka", spec, X), n=L, axis=0)
         return y[self.N - 1:2 * self.N - 1].reshape(-1)
 
     def mv(self, x: np.ndarray) -> np.ndarray:
@@ -862,32 +858,24 @@ class _LowerToeplitz:
     length :math:`\ge 2N - 1` (the finite section of a causal LTI map: :math:`y_i = \sum_{l \le i} t_{i-l} x_l`)."""
 
     def __init__(self, t: np.ndarray) -> None:
-        import scipy.fft as sfft
-
         self.t, (self.N, self.p, self.q) = t, t.shape
-        self.L = sfft.next_fast_len(2 * self.N - 1, real=True)
-        self.T = sfft.rfft(t, n=self.L, axis=0)  # (L/2 + 1, p, q)
+        self.L = _fast_len(2 * self.N - 1)
+        self.T = np.fft.rfft(t, n=self.L, axis=0)  # (L/2 + 1, p, q)
 
     def mv(self, x: np.ndarray) -> np.ndarray:
-        import scipy.fft as sfft
-
-        X = sfft.rfft(x.reshape(self.N, self.q), n=self.L, axis=0)
-        return sfft.irfft(np.einsum("kab,kb->ka", self.T, X), n=self.L, axis=0)[:self.N].reshape(-1)
+        X = np.fft.rfft(x.reshape(self.N, self.q), n=self.L, axis=0)
+        return np.fft.irfft(np.einsum("kab,kb->ka", self.T, X), n=self.L, axis=0)[:self.N].reshape(-1)
 
     def rmv(self, y: np.ndarray) -> np.ndarray:
-        import scipy.fft as sfft
-
         # (T^T y)_l = sum_{i >= l} t_{i-l}^T y_i: the correlation, by the time-reversed product
-        Y = sfft.rfft(y.reshape(self.N, self.p)[::-1], n=self.L, axis=0)
-        return sfft.irfft(np.einsum("kba,kb->ka", self.T, Y), n=self.L, axis=0)[:self.N][::-1].reshape(-1)
+        Y = np.fft.rfft(y.reshape(self.N, self.p)[::-1], n=self.L, axis=0)
+        return np.fft.irfft(np.einsum("kba,kb->ka", self.T, Y), n=self.L, axis=0)[:self.N][::-1].reshape(-1)
 
     def peak_start(self) -> np.ndarray:
         """A start vector for Lanczos near the top singular vector: a windowed sinusoid at the peak frequency of
         the symbol (the top singular vectors of a long Toeplitz section concentrate there)."""
-        import scipy.fft as sfft
-
-        K = sfft.next_fast_len(8 * self.N, real=True)
-        S = sfft.rfft(self.t, n=K, axis=0)  # the symbol on [0, pi]
+        K = _fast_len(8 * self.N)
+        S = np.fft.rfft(self.t, n=K, axis=0)  # the symbol on [0, pi]
         gain = np.linalg.norm(S.reshape(S.shape[0], -1), axis=1)
         k = int(np.argmax(gain))
         w = np.pi * k / (S.shape[0] - 1)
@@ -899,15 +887,30 @@ class _LowerToeplitz:
         return v.reshape(-1) + 1e-3 * np.random.default_rng(0).standard_normal(v.size)
 
 
+def _fast_len(n: int) -> int:
+    """The smallest 5-smooth length >= ``n`` (``scipy.fft.next_fast_len(n, real=True)``, without importing scipy.fft:
+    numpy's pocketfft is as fast on such lengths, and ``workbench check`` pays no import for it)."""
+    best = 1 << max(int(n) - 1, 0).bit_length()
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            k = p35
+            while k < n:
+                k *= 2
+            best = min(best, k)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 def _bconv(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The first ``N`` blocks of the block convolution of ``a`` ``(N, p, r)`` and ``b`` ``(N, r, q)``: the first block
     column of the product of two block lower-triangular Toeplitz sections (exact: causal sections compose)."""
-    import scipy.fft as sfft
-
     N = a.shape[0]
-    L = sfft.next_fast_len(2 * N - 1, real=True)
-    A, B = sfft.rfft(a, n=L, axis=0), sfft.rfft(b, n=L, axis=0)
-    return sfft.irfft(np.einsum("kab,kbc->kac", A, B), n=L, axis=0)[:N]
+    L = _fast_len(2 * N - 1)
+    A, B = np.fft.rfft(a, n=L, axis=0), np.fft.rfft(b, n=L, axis=0)
+    return np.fft.irfft(np.einsum("kab,kbc->kac", A, B), n=L, axis=0)[:N]
 
 
 def _is_block_toeplitz(A: np.ndarray, p: int, q: int, rows: int = 1024) -> bool:

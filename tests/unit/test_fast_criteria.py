@@ -344,3 +344,11 @@ def test_a_diagonal_map_is_triangular_not_symmetric():
     want = np.max(np.abs(1 - 0.8 * np.diag(G)))
     assert res.spectral_radius == pytest.approx(want, rel=1e-14)
     assert res.induced_norm == pytest.approx(want, rel=1e-10)
+
+
+def test_fast_fft_length_is_scipys():
+    import scipy.fft as sfft
+
+    from workbench.stability import _fast_len
+
+    assert [_fast_len(n) for n in range(1, 3000)] == [sfft.next_fast_len(n, real=True) for n in range(1, 3000)]
