@@ -77,36 +77,37 @@ def compiled() -> bool:
 
 # ---------------------------------------------------------------------------- kernels
 @_jit.njit
-def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, coef: np.ndarray, sig: np.ndarray, N: int,
-            Ht: np.ndarray, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple) -> int:
+def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
+            sig: np.ndarray, N: int, Ht: np.ndarray, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> int:
     r"""The barrier-augmented Riccati factorisation, in place.
 
     ``Ht`` ``(T+1, nZ, nZ)`` becomes :math:`H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T` (``kst`` the stage of each row,
-    ``coef`` ``(m, nZ)`` its coefficients, ``sig`` :math:`\Sigma`); then, backwards from :math:`V_{T+1} = 0`,
+    ``cidx``, ``cval`` ``(m, p)`` the places and values of its nonzero coefficients, padded with zeros, ``sig``
+    :math:`\Sigma`); then, backwards from :math:`V_{T+1} = 0`,
 
     .. math:: Q_t = H^\Sigma_t + (A_t\ B_t)^T V_{t+1} (A_t\ B_t), \quad
               K_t = -(Q^{vv}_t)^{-1} Q^{vX}_t, \quad V_t = Q^{XX}_t + Q^{Xv}_t K_t,
 
     the gains ``K`` ``(N, nu, nX)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of :math:`Q^{vv}_t`.
     ``A`` ``(1 or T, nX, nX)``, ``B`` ``(1 or min(N, T), nX, nu)``; ``sx``, ``su`` tuples of ``nX``, ``nu`` zeros
-    (compile-time sizes, as in :mod:`workbench.riccati`). Returns -1, or the first stage whose :math:`Q^{vv}_t` is
+    (compile-time sizes, as in :mod:`workbench.riccati`), ``sa`` of ``nA``: only ``A[:, :nA, :nA]`` is nonzero (the
+    previous input, a state, has no dynamics of its own). Returns -1, or the first stage whose :math:`Q^{vv}_t` is
     not positive definite.
     """
     T = Ht.shape[0] - 1
-    nX, nu = len(sx), len(su)
-    nZ = nX + nu
+    nX, nu, nA = len(sx), len(su), len(sa)
+    p = cidx.shape[1]
     Ht[:] = H
     for k in range(kst.shape[0]):
         t = kst[k]
         w = sig[k]
-        for i in range(nZ):
-            ci = coef[k, i]
-            if ci != 0.0:
-                wi = w * ci
-                for j in range(nZ):
-                    Ht[t, i, j] += wi * coef[k, j]
+        for i in range(p):
+            wi = w * cval[k, i]
+            ii = cidx[k, i]
+            for j in range(p):
+                Ht[t, ii, cidx[k, j]] += wi * cval[k, j]
     V = np.zeros((nX, nX))
-    PA = np.zeros((nX, nX))
+    PA = np.zeros((nA, nA))
     PB = np.zeros((nX, nu))
     Qxx = np.zeros((nX, nX))
     Qxv = np.zeros((nX, nu))
@@ -125,16 +126,16 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, coef: 
             for j in range(nu):
                 Qvv[i, j] = Ht[t, nX + i, nX + j]
         if nxt:
-            for a in range(nX):
-                for b in range(nX):
+            for a in range(nA):
+                for b in range(nA):
                     s = 0.0
-                    for c in range(nX):
+                    for c in range(nA):
                         s += V[a, c] * A[ia, c, b]
                     PA[a, b] = s
-            for a in range(nX):
-                for b in range(nX):
+            for a in range(nA):
+                for b in range(nA):
                     s = 0.0
-                    for c in range(nX):
+                    for c in range(nA):
                         s += A[ia, c, a] * PA[c, b]
                     Qxx[a, b] += s
             if hasv:
@@ -144,10 +145,10 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, coef: 
                         for c in range(nX):
                             s += V[a, c] * B[ib, c, j]
                         PB[a, j] = s
-                for a in range(nX):
+                for a in range(nA):
                     for j in range(nu):
                         s = 0.0
-                        for c in range(nX):
+                        for c in range(nA):
                             s += A[ia, c, a] * PB[c, j]
                         Qxv[a, j] += s
                 for i in range(nu):
@@ -198,17 +199,41 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, coef: 
 
 
 @_jit.njit
-def _solve(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, g: np.ndarray, N: int, dz: np.ndarray,
-           sx: tuple, su: tuple) -> None:
-    r"""The direction of one Newton system on the factors of :func:`_factor`: backwards from :math:`s_{T+1} = 0`,
+def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: np.ndarray, cidx: np.ndarray,
+               cval: np.ndarray, grad: np.ndarray, rp: np.ndarray, sig: np.ndarray, s: np.ndarray, lam: np.ndarray,
+               ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float, corrector: bool, N: int, g: np.ndarray,
+               dz: np.ndarray, Gdz: np.ndarray, ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> tuple:
+    r"""One direction on the factors of :func:`_factor`, with :math:`\tilde s = \lambda / \Sigma` (``s`` where the
+    weight is not capped) and :math:`r_c / \tilde s` of the predictor (:math:`r_c = s \lambda`) or, if
+    ``corrector``, of the corrector (:math:`r_c = s \lambda + ds_a\, d\lambda_a - \sigma\mu`, ``centre_mu``
+    :math:`= \sigma\mu`):
+
+    the gradient :math:`g = \nabla + G^T (\Sigma r_p - r_c / \tilde s)`; backwards from :math:`s_{T+1} = 0`,
 
     .. math:: q^v_t = g^v_t + B_t^T s_{t+1}, \quad k_t = -(Q^{vv}_t)^{-1} q^v_t, \quad
               s_t = g^X_t + A_t^T s_{t+1} + K_t^T q^v_t,
 
-    then forwards :math:`X_0 = 0`, :math:`v_t = K_t X_t + k_t`, :math:`X_{t+1} = A_t X_t + B_t v_t`. ``g`` and
-    ``dz`` are ``(T+1, nZ)`` stage arrays (``dz[t, nX:]`` is 0 for ``t >= N``)."""
+    forwards :math:`X_0 = 0`, :math:`v_t = K_t X_t + k_t`, :math:`X_{t+1} = A_t X_t + B_t v_t`; then
+    :math:`ds = -r_p - G\,dz`, :math:`d\lambda = \Sigma (G\,dz + r_p) - r_c / \tilde s`. ``g``, ``dz`` are
+    ``(T+1, nZ)`` stage arrays (``dz[t, nX:] = 0`` for ``t >= N``); the other arguments as in :func:`_factor`.
+    Returns the largest steps keeping :math:`s` and :math:`\lambda` nonnegative (inf if none binds) and, for the
+    predictor, :math:`\sum (s + \alpha ds)(\lambda + \alpha d\lambda)` at :math:`\alpha = \min(1, \text{steps})`."""
     T = g.shape[0] - 1
-    nX, nu = len(sx), len(su)
+    nX, nu, nA = len(sx), len(su), len(sa)
+    nZ = nX + nu
+    m, p = cidx.shape
+    for t in range(T + 1):
+        for i in range(nZ):
+            g[t, i] = grad[t, i]
+    for k in range(m):
+        rc = s[k] * lam[k]
+        if corrector:
+            rc += ds_a[k] * dl_a[k] - centre_mu
+        dl[k] = rc * sig[k] / lam[k]  # r_c / s~, kept in dl until the end
+        w = sig[k] * rp[k] - dl[k]
+        t = kst[k]
+        for i in range(p):
+            g[t, cidx[k, i]] += cval[k, i] * w
     sv = np.zeros(nX)
     sn = np.zeros(nX)
     qv = np.zeros(nu)
@@ -219,33 +244,33 @@ def _solve(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, g: np.nda
         ib = t if B.shape[0] > 1 else 0
         nxt = t < T
         for a in range(nX):
-            s = g[t, a]
-            if nxt:
-                for c in range(nX):
-                    s += A[ia, c, a] * sv[c]
-            sn[a] = s
+            acc = g[t, a]
+            if nxt and a < nA:
+                for c in range(nA):
+                    acc += A[ia, c, a] * sv[c]
+            sn[a] = acc
         if t < N:
             for j in range(nu):
-                s = g[t, nX + j]
+                acc = g[t, nX + j]
                 if nxt:
                     for c in range(nX):
-                        s += B[ib, c, j] * sv[c]
-                qv[j] = s
+                        acc += B[ib, c, j] * sv[c]
+                qv[j] = acc
             for j in range(nu):
-                s = -qv[j]
+                acc = -qv[j]
                 for c in range(j):
-                    s -= L[t, j, c] * dz[t, nX + c]
-                dz[t, nX + j] = s / L[t, j, j]
+                    acc -= L[t, j, c] * dz[t, nX + c]
+                dz[t, nX + j] = acc / L[t, j, j]
             for j in range(nu - 1, -1, -1):
-                s = dz[t, nX + j]
+                acc = dz[t, nX + j]
                 for c in range(j + 1, nu):
-                    s -= L[t, c, j] * dz[t, nX + c]
-                dz[t, nX + j] = s / L[t, j, j]
+                    acc -= L[t, c, j] * dz[t, nX + c]
+                dz[t, nX + j] = acc / L[t, j, j]
             for a in range(nX):
-                s = 0.0
+                acc = 0.0
                 for j in range(nu):
-                    s += K[t, j, a] * qv[j]
-                sn[a] += s
+                    acc += K[t, j, a] * qv[j]
+                sn[a] += acc
         else:
             for j in range(nu):
                 dz[t, nX + j] = 0.0
@@ -260,84 +285,127 @@ def _solve(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, g: np.nda
             dz[t, a] = xt[a]
         if t < N:
             for j in range(nu):
-                s = dz[t, nX + j]
+                acc = dz[t, nX + j]
                 for a in range(nX):
-                    s += K[t, j, a] * xt[a]
-                dz[t, nX + j] = s
+                    acc += K[t, j, a] * xt[a]
+                dz[t, nX + j] = acc
         if t < T:
             for a in range(nX):
-                s = 0.0
-                for b in range(nX):
-                    s += A[ia, a, b] * xt[b]
+                acc = 0.0
+                if a < nA:
+                    for b in range(nA):
+                        acc += A[ia, a, b] * xt[b]
                 if t < N:
                     for j in range(nu):
-                        s += B[ib, a, j] * dz[t, nX + j]
-                xn[a] = s
+                        acc += B[ib, a, j] * dz[t, nX + j]
+                xn[a] = acc
             for a in range(nX):
                 xt[a] = xn[a]
-
-
-@_jit.njit
-def _hmul(H: np.ndarray, z: np.ndarray, out: np.ndarray) -> None:
-    """``out[t] = H[t] z[t]``, stage by stage."""
-    T1, nZ = z.shape
-    for t in range(T1):
-        for i in range(nZ):
-            s = 0.0
-            for j in range(nZ):
-                s += H[t, i, j] * z[t, j]
-            out[t, i] = s
-
-
-@_jit.njit
-def _gmul(kst: np.ndarray, coef: np.ndarray, z: np.ndarray, out: np.ndarray) -> None:
-    """``out = G z``: ``out[k] = coef[k] . z[kst[k]]``."""
-    nZ = coef.shape[1]
-    for k in range(kst.shape[0]):
+    step_s = np.inf
+    step_l = np.inf
+    for k in range(m):
         t = kst[k]
-        s = 0.0
-        for i in range(nZ):
-            s += coef[k, i] * z[t, i]
-        out[k] = s
+        acc = 0.0
+        for i in range(p):
+            acc += cval[k, i] * dz[t, cidx[k, i]]
+        Gdz[k] = acc
+        ds[k] = -rp[k] - acc
+        dl[k] = sig[k] * (acc + rp[k]) - dl[k]
+        if ds[k] < 0.0:
+            step_s = min(step_s, -s[k] / ds[k])
+        if dl[k] < 0.0:
+            step_l = min(step_l, -lam[k] / dl[k])
+    mu_aff = 0.0
+    if not corrector:
+        alpha = min(1.0, step_s, step_l)
+        for k in range(m):
+            mu_aff += (s[k] + alpha * ds[k]) * (lam[k] + alpha * dl[k])
+    return step_s, step_l, mu_aff
 
 
 @_jit.njit
-def _gtmul(kst: np.ndarray, coef: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
-    """``out = G^T w`` as a stage array (overwritten)."""
-    out[:] = 0.0
-    nZ = coef.shape[1]
-    for k in range(kst.shape[0]):
-        t = kst[k]
-        wk = w[k]
-        for i in range(nZ):
-            out[t, i] += coef[k, i] * wk
+def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
+               q: np.ndarray, b: np.ndarray, z: np.ndarray, s: np.ndarray, lam: np.ndarray, sigma_max: float, N: int,
+               grad: np.ndarray, nu_eq: np.ndarray, rp: np.ndarray, sig: np.ndarray, out: np.ndarray,
+               sx: tuple, su: tuple, sa: tuple) -> None:
+    r"""The residuals of the iterate ``(z, s, lambda)`` and the norms of the stopping test, in one pass.
 
-
-@_jit.njit
-def _costate(A: np.ndarray, B: np.ndarray, grad: np.ndarray, N: int, nu_eq: np.ndarray, rv: np.ndarray,
-             sx: tuple, su: tuple) -> None:
-    r"""The multipliers :math:`\nu_t` of the dynamics rows :math:`X_{t+1} - A_t X_t - B_t v_t = 0` that make the
-    stationarity in the states exact, backwards: :math:`\nu_{t-1} = A_t^T \nu_t - g^X_t` (:math:`\nu_T = 0`), and
-    the remaining stationarity residual in the inputs, :math:`r^v_t = g^v_t - B_t^T \nu_t` (``grad`` the gradient
-    :math:`H z + q + G^T \lambda` as a stage array; ``nu_eq`` ``(T, nX)``, ``rv`` ``(N, nu)``)."""
+    ``grad`` :math:`= H z + q + G^T \lambda` (stage arrays); the multipliers :math:`\nu_t` of the dynamics rows
+    :math:`X_{t+1} - A_t X_t - B_t v_t = 0` that make the stationarity in the states exact, backwards,
+    :math:`\nu_{t-1} = A_t^T \nu_t - \nabla^X_t` (:math:`\nu_T = 0`; ``nu_eq`` ``(T, nX)``), and the remaining
+    stationarity residual in the inputs :math:`r^v_t = \nabla^v_t - B_t^T \nu_t`; :math:`r_p = G z + s - b`;
+    :math:`\Sigma = \min(\lambda / s, \Sigma_{max})`. ``out``: the largest :math:`|r_p|, |G z|, |s|, |b|, |r^v|,
+    |H z|, |q|, |G^T \lambda|, |\lambda|`, then :math:`z^T H z, q^T z, b^T \lambda, s^T \lambda`.
+    """
     T = grad.shape[0] - 1
-    nX, nu = len(sx), len(su)
+    nX, nu, nA = len(sx), len(su), len(sa)
+    nZ = nX + nu
+    m, p = cidx.shape
+    for t in range(T + 1):
+        for i in range(nZ):
+            grad[t, i] = 0.0
+    n_rp = n_gz = n_s = n_b = n_l = bl = sl = 0.0
+    for k in range(m):
+        t = kst[k]
+        acc = 0.0
+        lk = lam[k]
+        for i in range(p):
+            acc += cval[k, i] * z[t, cidx[k, i]]
+            grad[t, cidx[k, i]] += cval[k, i] * lk
+        rp[k] = acc + s[k] - b[k]
+        sig[k] = min(lk / s[k], sigma_max)
+        n_rp = max(n_rp, abs(rp[k]))
+        n_gz = max(n_gz, abs(acc))
+        n_s = max(n_s, abs(s[k]))
+        n_b = max(n_b, abs(b[k]))
+        n_l = max(n_l, abs(lk))
+        bl += b[k] * lk
+        sl += s[k] * lk
+    n_gt = n_hz = n_q = zhz = qz = 0.0
+    for t in range(T + 1):
+        for i in range(nZ):
+            n_gt = max(n_gt, abs(grad[t, i]))
+            acc = 0.0
+            for j in range(nZ):
+                acc += H[t, i, j] * z[t, j]
+            n_hz = max(n_hz, abs(acc))
+            n_q = max(n_q, abs(q[t, i]))
+            zhz += z[t, i] * acc
+            qz += q[t, i] * z[t, i]
+            grad[t, i] += acc + q[t, i]
     for t in range(T, 0, -1):
         ia = t if A.shape[0] > 1 else 0
         for a in range(nX):
-            s = -grad[t, a]
-            if t < T:
-                for c in range(nX):
-                    s += A[ia, c, a] * nu_eq[t, c]
-            nu_eq[t - 1, a] = s
+            acc = -grad[t, a]
+            if t < T and a < nA:
+                for c in range(nA):
+                    acc += A[ia, c, a] * nu_eq[t, c]
+            nu_eq[t - 1, a] = acc
+    n_rv = 0.0
     for t in range(N):
         ib = t if B.shape[0] > 1 else 0
         for j in range(nu):
-            s = grad[t, nX + j]
+            acc = grad[t, nX + j]
             if t < T:
                 for c in range(nX):
-                    s -= B[ib, c, j] * nu_eq[t, c]
-            rv[t, j] = s
+                    acc -= B[ib, c, j] * nu_eq[t, c]
+            n_rv = max(n_rv, abs(acc))
+    out[0], out[1], out[2], out[3], out[4] = n_rp, n_gz, n_s, n_b, n_rv
+    out[5], out[6], out[7], out[8] = n_hz, n_q, n_gt, n_l
+    out[9], out[10], out[11], out[12] = zhz, qz, bl, sl
+
+
+@_jit.njit
+def _advance(z: np.ndarray, dz: np.ndarray, s: np.ndarray, ds: np.ndarray, lam: np.ndarray, dl: np.ndarray,
+             alpha: float) -> None:
+    """``(z, s, lambda) += alpha (dz, ds, d lambda)``, in place."""
+    T1, nZ = z.shape
+    for t in range(T1):
+        for i in range(nZ):
+            z[t, i] += alpha * dz[t, i]
+    for k in range(s.shape[0]):
+        s[k] += alpha * ds[k]
+        lam[k] += alpha * dl[k]
 
 
 def _compact(W: np.ndarray) -> np.ndarray:
@@ -345,14 +413,6 @@ def _compact(W: np.ndarray) -> np.ndarray:
     if W.shape[0] > 1 and np.array_equal(W, np.broadcast_to(W[:1], W.shape)):
         W = W[:1]
     return np.ascontiguousarray(W)
-
-
-def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
-    """The largest :math:`\\alpha` with :math:`v + \\alpha\\, dv \\ge 0` (``v > 0``; inf when ``dv >= 0``)."""
-    neg = dv < 0
-    if not np.any(neg):
-        return np.inf
-    return float(np.min(-v[neg] / dv[neg]))
 
 
 def _inf(v: np.ndarray) -> float:
@@ -399,8 +459,8 @@ class RiccatiIPM(ProgrammeChecks):
                                   " is set); use PIQPProgramme")
         self.options = self._checked_options(owner, solver_options or {})
         k = (lambda f: f) if self.compiled else (lambda f: f.py_func)
-        self._factor, self._solve, self._costate = k(_factor), k(_solve), k(_costate)
-        self._hmul, self._gmul, self._gtmul = k(_hmul), k(_gmul), k(_gtmul)
+        self._factor, self._direction = k(_factor), k(_direction)
+        self._residuals, self._advance = k(_residuals), k(_advance)
         self.qp = qp
         if qp.formulation != "sparse":
             raise ArgumentError(f"{owner}: qp must be the 'sparse' formulation of lifted_programme (z = (du, dx));"
@@ -462,8 +522,17 @@ class RiccatiIPM(ProgrammeChecks):
             self._sides.append((fam, lo_rows, lo_idx, hi_rows, hi_idx))
         self.m = m
         self._kst = np.ascontiguousarray(np.concatenate(kst) if kst else np.zeros(0), dtype=np.int64)
-        self._coef = np.ascontiguousarray(np.concatenate(coef) if coef else np.zeros((0, nZ)), dtype=float)
-        self._sizes = ((0,) * nX, (0,) * nu)
+        dense = np.concatenate(coef) if coef else np.zeros((0, nZ))
+        # each row's nonzero coefficients first (places and values, zero-padded to the longest row)
+        nz = dense != 0.0
+        p = max(int(nz.sum(axis=1).max(initial=0)), 1)
+        order = np.argsort(~nz, axis=1, kind="stable")[:, :p]
+        self._cidx = np.ascontiguousarray(order, dtype=np.int64)
+        self._cval = np.ascontiguousarray(np.take_along_axis(dense, order, axis=1), dtype=float)
+        # the leading block of the transitions that is nonzero (the previous input has no dynamics of its own)
+        used = np.flatnonzero(np.any(self._A != 0.0, axis=(0, 1)) | np.any(self._A != 0.0, axis=(0, 2)))
+        nA = int(used.max()) + 1 if used.size else 0
+        self._sizes = ((0,) * nX, (0,) * nu, (0,) * nA)
         self._Ht = np.empty((T + 1, nZ, nZ))
         self._K = np.zeros((N, nu, nX))
         self._L = np.zeros((N, nu, nu))
@@ -515,6 +584,8 @@ class RiccatiIPM(ProgrammeChecks):
         np.add.at(Ba, (t[sel], a[sel], col_loc[sel] - nX), -E.data[sel])
         if aug:
             Ba[:, nx:, :] = np.eye(nu)
+        if T > 1 and self.A_time_invariant(Aa):
+            Aa[0] = Aa[1]  # A_0 acts on X_0 = 0 only: one block when the others agree
         self._A, self._B = _compact(Aa), _compact(Ba)
 
     def _stage_objective(self, owner: str, qp: QuadraticProgramme) -> None:
@@ -584,75 +655,63 @@ class RiccatiIPM(ProgrammeChecks):
             self._fallback = PIQPProgramme(self.qp)
         return self._fallback.solve(u, e)
 
+    @staticmethod
+    def A_time_invariant(Aa: np.ndarray) -> bool:
+        """Whether the transitions from ``t = 1`` on share one matrix (``A_0`` acts on ``X_0 = 0`` only)."""
+        return bool(np.array_equal(Aa[1:], np.broadcast_to(Aa[1], Aa[1:].shape)))
+
     def _ipm(self, q: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str:
         """Mehrotra's predictor-corrector on the scaled data (see the module docstring): ``(Z, lambda, nu)`` as stage
         arrays, or the reason it stopped without an optimum."""
         opt = self.options
-        A, B, H, kst, coef, N = self._A, self._B, self._H, self._kst, self._coef, self.N
+        A, B, H, kst, cidx, cval, N = self._A, self._B, self._H, self._kst, self._cidx, self._cval, self.N
         K, L, Ht, sizes = self._K, self._L, self._Ht, self._sizes
         m = self.m
         shape = q.shape
-        Z = np.zeros(shape)
-        Hz, Gt, g, dZ = np.empty(shape), np.empty(shape), np.empty(shape), np.empty(shape)
-        Gz, Gdz = np.empty(m), np.empty(m)
-        nu_eq, rv = np.zeros((self.T, self.nX)), np.empty((N, self.nu))
-
-        def direction(grad: np.ndarray, w: np.ndarray) -> None:
-            """dZ, G dZ of the Newton system with gradient grad + G^T w (on the current factors)."""
-            self._gtmul(kst, coef, w, Gt)
-            np.add(grad, Gt, out=g)
-            self._solve(A, B, K, L, g, N, dZ, *sizes)
-            self._gmul(kst, coef, dZ, Gdz)
-
-        # the starting point (Nocedal and Wright, section 16.6): the affine step from z = 0, s = lambda = 1
+        Z, dZ, g, grad = np.zeros(shape), np.zeros(shape), np.empty(shape), np.empty(shape)
+        rp, sig, Gdz, ds_a, dl_a, ds, dl = (np.zeros(m) for _ in range(7))
+        nu_eq = np.zeros((self.T, self.nX))
+        st = np.zeros(13)
         s, lam = np.ones(m), np.ones(m)
-        if self._factor(A, B, H, kst, coef, lam / s, N, Ht, K, L, *sizes) >= 0:
+
+        def residuals() -> None:
+            self._residuals(A, B, H, kst, cidx, cval, q, b, Z, s, lam, SIGMA_MAX, N, grad, nu_eq, rp, sig, st, *sizes)
+
+        def direction(corrector: bool, centre_mu: float, ds_: np.ndarray, dl_: np.ndarray) -> tuple:
+            return self._direction(A, B, K, L, kst, cidx, cval, grad, rp, sig, s, lam, ds_a, dl_a, centre_mu, corrector, N,
+                                   g, dZ, Gdz, ds_, dl_, *sizes)
+
+        # the starting point (Nocedal and Wright, section 16.6): the affine step from z = 0, s = lambda = 1, with
+        # s + ds and lambda + d lambda moved to at least 1
+        residuals()
+        if self._factor(A, B, H, kst, cidx, cval, sig, N, Ht, K, L, *sizes) >= 0:
             return "a stage's Hessian is not positive definite at the starting point"
-        rp = s - b  # G z + s - b at z = 0
-        direction(q, lam / s * rp)  # the gradient q + G^T lambda plus G^T (Sigma r_p - lambda)
+        direction(False, 0.0, ds_a, dl_a)
         Z[:] = dZ
-        # s + ds = s - r_p - G dz and lambda + d lambda = Sigma (G dz + r_p) (Sigma = 1), moved to at least 1
-        s, lam = np.maximum(1.0, np.abs(s - rp - Gdz)), np.maximum(1.0, np.abs(Gdz + rp))
+        s[:] = np.maximum(1.0, np.abs(s + ds_a))
+        lam[:] = np.maximum(1.0, np.abs(lam + dl_a))
         for it in range(int(opt["max_iter"])):
             self.iterations_ = it
-            self._hmul(H, Z, Hz)
-            self._gtmul(kst, coef, lam, Gt)
-            grad = Hz + q + Gt
-            self._costate(A, B, grad, N, nu_eq, rv, *sizes)
-            self._gmul(kst, coef, Z, Gz)
-            rp = Gz + s - b
-            zHz, qz, bl = float(np.vdot(Z, Hz)), float(np.vdot(q, Z)), float(b @ lam)
-            p_ok = _inf(rp) <= opt["eps_abs"] + opt["eps_rel"] * max(_inf(Gz), _inf(s), _inf(b))
-            d_ok = _inf(rv) <= opt["eps_abs"] + opt["eps_rel"] * max(_inf(Hz), _inf(q), _inf(Gt))
-            gap_ok = abs(zHz + qz + bl) <= opt["eps_duality_gap_abs"] + opt["eps_duality_gap_rel"] * max(
-                abs(zHz), abs(qz), abs(bl))
+            residuals()
+            n_rp, n_gz, n_s, n_b, n_rv, n_hz, n_q, n_gt, n_l, zhz, qz, bl, sl = st
+            p_ok = n_rp <= opt["eps_abs"] + opt["eps_rel"] * max(n_gz, n_s, n_b)
+            d_ok = n_rv <= opt["eps_abs"] + opt["eps_rel"] * max(n_hz, n_q, n_gt)
+            gap_ok = abs(zhz + qz + bl) <= opt["eps_duality_gap_abs"] + opt["eps_duality_gap_rel"] * max(
+                abs(zhz), abs(qz), abs(bl))
             if p_ok and d_ok and gap_ok:
                 return Z, lam, nu_eq
-            if m and _inf(lam) > DIVERGENCE:
+            if n_l > DIVERGENCE:
                 return f"the multipliers diverge (iteration {it}): the programme looks infeasible"
-            mu = float(s @ lam) / m if m else 0.0
-            # the barrier weights, capped: beyond SIGMA_MAX the Schur complements of the factorisation lose the weights'
-            # digits (eps Sigma > R); a capped row takes s~ = lambda / Sigma for s in the Newton system
-            sig = np.minimum(lam / s, SIGMA_MAX)
-            s_t = lam / sig
-            if self._factor(A, B, H, kst, coef, sig, N, Ht, K, L, *sizes) >= 0:
+            mu = sl / m if m else 0.0
+            # the barrier weights are capped at SIGMA_MAX (beyond it the Schur complements of the factorisation lose
+            # the weights' digits, eps Sigma > R); a capped row takes s~ = lambda / Sigma for s in the Newton system
+            if self._factor(A, B, H, kst, cidx, cval, sig, N, Ht, K, L, *sizes) >= 0:
                 return f"a stage's Hessian lost positive definiteness at iteration {it}"
-            # predictor: r_c = s lambda, so r_c / s = lambda
-            direction(grad, sig * rp - s * lam / s_t)
-            ds = -rp - Gdz
-            dl = sig * (Gdz + rp) - s * lam / s_t
-            a_aff = min(1.0, _max_step(s, ds), _max_step(lam, dl))
-            mu_aff = float((s + a_aff * ds) @ (lam + a_aff * dl)) / m if m else 0.0
-            centre = (mu_aff / mu) ** 3 if mu > 0 else 0.0
-            # corrector: r_c = s lambda + ds_aff dl_aff - centre mu
-            rc_s = (s * lam + ds * dl - centre * mu) / s_t
-            direction(grad, sig * rp - rc_s)
-            ds = -rp - Gdz
-            dl = sig * (Gdz + rp) - rc_s
-            alpha = min(1.0, TAU * min(_max_step(s, ds), _max_step(lam, dl)))
+            _, _, mu_aff = direction(False, 0.0, ds_a, dl_a)  # predictor (affine scaling)
+            centre = (mu_aff / m / mu) ** 3 if mu > 0 else 0.0
+            step_s, step_l, _ = direction(True, centre * mu, ds, dl)  # corrector
+            alpha = min(1.0, TAU * min(step_s, step_l))
             if alpha < 1e-10:
                 return f"the step vanished at iteration {it}"
-            Z += alpha * dZ
-            s += alpha * ds
-            lam += alpha * dl
+            self._advance(Z, dZ, s, ds, lam, dl, alpha)
         return f"no convergence within max_iter = {opt['max_iter']} iterations"
