@@ -101,3 +101,15 @@ def test_public_module_has_all_and_it_resolves(module):
     for name in mod.__all__:
         assert not name.startswith("_"), f"{module}.__all__ lists the private {name}"
         assert hasattr(mod, name), f"{module}.__all__ lists {name}, which it does not define"
+
+
+def test_check_of_an_everyday_problem_loads_only_what_it_needs():
+    """``workbench check example_servo`` (issue 14: under 2 s) runs on numpy, scipy.linalg, slycot, PIQP and clarabel:
+    no numba (trials of 1000 samples, below COLD_MIN_SAMPLES), no cvxpy (the SOCP filter on clarabel directly), no
+    python-control (the exact criterion on slycot), no scipy.signal (filters by recursive_filter). Timing belongs to
+    benchmarks/criteria.py; this guards the imports that made it slow."""
+    statement = ("import contextlib, io\nfrom workbench.cli import main\n"
+                 "with contextlib.redirect_stdout(io.StringIO()):\n    rc = main(['check', 'example_servo'])\n"
+                 "assert rc == 0, rc")
+    # casadi (a few tens of ms) comes with the registry: gauss_newton's module imports workbench.nonlinear
+    assert set(loaded_after(statement)) <= {"piqp", "casadi"}
