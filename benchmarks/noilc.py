@@ -248,6 +248,45 @@ def peak_memory(side: str, N: int) -> tuple[float, float]:
     return float(peak), float(base)
 
 
+def riccati_ipm_vs_piqp(op: wb.NormOptimal, data, mats, vecs, rounds: int) -> dict | None:
+    """For information: :class:`workbench.riccati_ipm.RiccatiIPM` (the Riccati-factored interior point, opt-in as
+    ``solver="RICCATI_IPM"``) on the same programme and trials against PIQP direct (update + solve), CPU time taken
+    in turn trial by trial; None without numba. The first solve (compilation or the cache's load) is not timed."""
+    from workbench.riccati_ipm import RiccatiIPM, compiled
+
+    if not compiled():
+        return None
+    import piqp
+
+    ipm = RiccatiIPM(op.programme_)
+    ipm.solve(*data[0])
+    solver = piqp.SparseSolver()
+    v = vecs[0]
+    solver.setup(mats["P"], v["c"], mats["A"], mats["b"], mats["G"], v["h_l"], v["h_u"], v["x_l"], v["x_u"])
+    solver.solve()
+    ours, direct, iters, pairs, cert = [], [], [], [], 0.0
+    for _ in range(rounds):
+        for (u, e), v in zip(data[1:], vecs[1:], strict=True):
+            t0 = CLOCK()
+            sol = ipm.solve(u, e)
+            ours.append(CLOCK() - t0)
+            iters.append(ipm.iterations_)
+            t0 = CLOCK()
+            solver.update(c=v["c"], h_l=v["h_l"], h_u=v["h_u"], x_l=v["x_l"], x_u=v["x_u"])
+            assert solver.solve().name == "PIQP_SOLVED"
+            direct.append(CLOCK() - t0)
+            pairs.append((sol, solver.result.info.primal_obj))
+    # the objectives after the timing: their dot products wake BLAS's threads, whose spinning counts as CPU time
+    gaps = []
+    for (sol, p_obj), (u, e) in zip(pairs, data[1:] * rounds, strict=True):
+        obj = p_obj + op.programme_.constant(u, e)
+        gaps.append(abs(sol.objective - obj) / abs(obj))
+    if op.lifted_.N <= 10000:  # the certificate costs more than a solve: only where it is cheap
+        cert = sol.certificate.max_residual
+    return dict(ours=statistics.median(ours), direct=statistics.median(direct), iters=max(iters), gap=max(gaps),
+                cert=cert, delegations=ipm.delegations_, n=len(ours))
+
+
 def ratios(quick: bool = False) -> list[dict]:
     """Issue 14's rows for the constrained trial, N = 1e3, 1e4 (and 1e5 unless ``quick``)."""
     rows = []
@@ -275,6 +314,15 @@ def ratios(quick: bool = False) -> list[dict]:
                          limit=float("nan"), unit="x",
                          detail=f"ours {ours:.4g} s, clarabel direct update+solve {c_later:.4g} s (defaults; CPU"
                                 f" time, medians of trials 2..{TRIALS})"))
+        r = riccati_ipm_vs_piqp(op, data, mats, vecs, rounds=1 if N >= 100000 else 3)
+        if r is not None:
+            cert = f", certificate {r['cert']:.1e}" if r["cert"] else ""
+            rows.append(dict(target=f"constrained trial, Riccati IPM / PIQP direct {n}", measured=r["ours"] / r["direct"],
+                             limit=float("nan"), unit="x",
+                             detail=f"RiccatiIPM {r['ours']:.4g} s (<= {r['iters']} iterations, {r['delegations']}"
+                                    f" handed to PIQP), PIQP direct update+solve {r['direct']:.4g} s; CPU time, medians"
+                                    f" of trials 2..{TRIALS} taken in turn ({r['n']} each); PIQP's default tolerances"
+                                    f" both sides, objectives agree to {r['gap']:.1e}{cert}"))
         if N >= 10000:
             (m_ours, b_ours), (m_piqp, b_piqp) = peak_memory("ours", N), peak_memory("piqp", N)
             rows.append(dict(target=f"constrained trial peak memory ours/PIQP {n}", measured=m_ours / m_piqp,
