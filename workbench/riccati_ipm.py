@@ -77,38 +77,29 @@ def compiled() -> bool:
 
 # ---------------------------------------------------------------------------- kernels
 @_jit.njit
-def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
-            sig: np.ndarray, N: int, Ht: np.ndarray, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> int:
-    r"""The barrier-augmented Riccati factorisation, in place.
+def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, rptr: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
+            sig: np.ndarray, N: int, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> int:
+    r"""The barrier-augmented Riccati factorisation: backwards from :math:`V_{T+1} = 0`,
 
-    ``Ht`` ``(T+1, nZ, nZ)`` becomes :math:`H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T` (``kst`` the stage of each row,
-    ``cidx``, ``cval`` ``(m, p)`` the places and values of its nonzero coefficients, padded with zeros, ``sig``
-    :math:`\Sigma`); then, backwards from :math:`V_{T+1} = 0`,
-
-    .. math:: Q_t = H^\Sigma_t + (A_t\ B_t)^T V_{t+1} (A_t\ B_t), \quad
+    .. math:: Q_t = H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T + (A_t\ B_t)^T V_{t+1} (A_t\ B_t), \quad
               K_t = -(Q^{vv}_t)^{-1} Q^{vX}_t, \quad V_t = Q^{XX}_t + Q^{Xv}_t K_t,
 
-    the gains ``K`` ``(N, nu, nX)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of :math:`Q^{vv}_t`.
-    ``A`` ``(1 or T, nX, nX)``, ``B`` ``(1 or min(N, T), nX, nu)``; ``sx``, ``su`` tuples of ``nX``, ``nu`` zeros
+    the gains ``K`` ``(N, nu, nX)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of :math:`Q^{vv}_t`. The rows
+    are sorted by stage, those of stage ``t`` at ``rptr[t]:rptr[t+1]``; ``cidx``, ``cval`` ``(m, p)`` the places and
+    values of each row's nonzero coefficients (zero-padded), ``sig`` :math:`\Sigma`. ``H`` ``(T+1, nZ, nZ)``, ``A``
+    ``(1 or T, nX, nX)``, ``B`` ``(1 or min(N, T), nX, nu)``; ``sx``, ``su`` tuples of ``nX``, ``nu`` zeros
     (compile-time sizes, as in :mod:`workbench.riccati`), ``sa`` of ``nA``: only ``A[:, :nA, :nA]`` is nonzero (the
     previous input, a state, has no dynamics of its own). Returns -1, or the first stage whose :math:`Q^{vv}_t` is
     not positive definite.
     """
-    T = Ht.shape[0] - 1
+    T = H.shape[0] - 1
     nX, nu, nA = len(sx), len(su), len(sa)
+    nZ = nX + nu
     p = cidx.shape[1]
-    Ht[:] = H
-    for k in range(kst.shape[0]):
-        t = kst[k]
-        w = sig[k]
-        for i in range(p):
-            wi = w * cval[k, i]
-            ii = cidx[k, i]
-            for j in range(p):
-                Ht[t, ii, cidx[k, j]] += wi * cval[k, j]
     V = np.zeros((nX, nX))
     PA = np.zeros((nA, nA))
     PB = np.zeros((nX, nu))
+    Qs = np.zeros((nZ, nZ))
     Qxx = np.zeros((nX, nX))
     Qxv = np.zeros((nX, nu))
     Qvv = np.zeros((nu, nu))
@@ -117,14 +108,24 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: 
         ib = t if B.shape[0] > 1 else 0
         nxt = t < T
         hasv = t < N
+        for i in range(nZ):
+            for j in range(nZ):
+                Qs[i, j] = H[t, i, j]
+        for k in range(rptr[t], rptr[t + 1]):
+            w = sig[k]
+            for i in range(p):
+                wi = w * cval[k, i]
+                ii = cidx[k, i]
+                for j in range(p):
+                    Qs[ii, cidx[k, j]] += wi * cval[k, j]
         for a in range(nX):
             for b in range(nX):
-                Qxx[a, b] = Ht[t, a, b]
+                Qxx[a, b] = Qs[a, b]
             for j in range(nu):
-                Qxv[a, j] = Ht[t, a, nX + j]
+                Qxv[a, j] = Qs[a, nX + j]
         for i in range(nu):
             for j in range(nu):
-                Qvv[i, j] = Ht[t, nX + i, nX + j]
+                Qvv[i, j] = Qs[nX + i, nX + j]
         if nxt:
             for a in range(nA):
                 for b in range(nA):
@@ -199,10 +200,10 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: 
 
 
 @_jit.njit
-def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: np.ndarray, cidx: np.ndarray,
+def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr: np.ndarray, cidx: np.ndarray,
                cval: np.ndarray, grad: np.ndarray, rp: np.ndarray, sig: np.ndarray, s: np.ndarray, lam: np.ndarray,
-               ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float, corrector: bool, N: int, g: np.ndarray,
-               dz: np.ndarray, Gdz: np.ndarray, ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> tuple:
+               ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float, corrector: bool, N: int, dz: np.ndarray,
+               ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> tuple:
     r"""One direction on the factors of :func:`_factor`, with :math:`\tilde s = \lambda / \Sigma` (``s`` where the
     weight is not capped) and :math:`r_c / \tilde s` of the predictor (:math:`r_c = s \lambda`) or, if
     ``corrector``, of the corrector (:math:`r_c = s \lambda + ds_a\, d\lambda_a - \sigma\mu`, ``centre_mu``
@@ -214,26 +215,16 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: 
               s_t = g^X_t + A_t^T s_{t+1} + K_t^T q^v_t,
 
     forwards :math:`X_0 = 0`, :math:`v_t = K_t X_t + k_t`, :math:`X_{t+1} = A_t X_t + B_t v_t`; then
-    :math:`ds = -r_p - G\,dz`, :math:`d\lambda = \Sigma (G\,dz + r_p) - r_c / \tilde s`. ``g``, ``dz`` are
-    ``(T+1, nZ)`` stage arrays (``dz[t, nX:] = 0`` for ``t >= N``); the other arguments as in :func:`_factor`.
+    :math:`ds = -r_p - G\,dz`, :math:`d\lambda = \Sigma (G\,dz + r_p) - r_c / \tilde s`, stage by stage in the two
+    sweeps. ``dz`` is a ``(T+1, nZ)`` stage array (``dz[t, nX:] = 0`` for ``t >= N``); the other arguments as in
+    :func:`_factor`.
     Returns the largest steps keeping :math:`s` and :math:`\lambda` nonnegative (inf if none binds) and, for the
     predictor, :math:`\sum (s + \alpha ds)(\lambda + \alpha d\lambda)` at :math:`\alpha = \min(1, \text{steps})`."""
-    T = g.shape[0] - 1
+    T = dz.shape[0] - 1
     nX, nu, nA = len(sx), len(su), len(sa)
     nZ = nX + nu
-    m, p = cidx.shape
-    for t in range(T + 1):
-        for i in range(nZ):
-            g[t, i] = grad[t, i]
-    for k in range(m):
-        rc = s[k] * lam[k]
-        if corrector:
-            rc += ds_a[k] * dl_a[k] - centre_mu
-        dl[k] = rc * sig[k] / lam[k]  # r_c / s~, kept in dl until the end
-        w = sig[k] * rp[k] - dl[k]
-        t = kst[k]
-        for i in range(p):
-            g[t, cidx[k, i]] += cval[k, i] * w
+    p = cidx.shape[1]
+    gt = np.zeros(nZ)
     sv = np.zeros(nX)
     sn = np.zeros(nX)
     qv = np.zeros(nu)
@@ -243,15 +234,25 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: 
         ia = t if A.shape[0] > 1 else 0
         ib = t if B.shape[0] > 1 else 0
         nxt = t < T
+        for i in range(nZ):
+            gt[i] = grad[t, i]
+        for k in range(rptr[t], rptr[t + 1]):
+            rc = s[k] * lam[k]
+            if corrector:
+                rc += ds_a[k] * dl_a[k] - centre_mu
+            dl[k] = rc * sig[k] / lam[k]  # r_c / s~, kept in dl until the forward sweep
+            w = sig[k] * rp[k] - dl[k]
+            for i in range(p):
+                gt[cidx[k, i]] += cval[k, i] * w
         for a in range(nX):
-            acc = g[t, a]
+            acc = gt[a]
             if nxt and a < nA:
                 for c in range(nA):
                     acc += A[ia, c, a] * sv[c]
             sn[a] = acc
         if t < N:
             for j in range(nu):
-                acc = g[t, nX + j]
+                acc = gt[nX + j]
                 if nxt:
                     for c in range(nX):
                         acc += B[ib, c, j] * sv[c]
@@ -276,6 +277,8 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: 
                 dz[t, nX + j] = 0.0
         for a in range(nX):
             sv[a] = sn[a]
+    step_s = np.inf
+    step_l = np.inf
     for a in range(nX):
         xt[a] = 0.0
     for t in range(T + 1):
@@ -289,6 +292,16 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: 
                 for a in range(nX):
                     acc += K[t, j, a] * xt[a]
                 dz[t, nX + j] = acc
+        for k in range(rptr[t], rptr[t + 1]):
+            acc = 0.0
+            for i in range(p):
+                acc += cval[k, i] * dz[t, cidx[k, i]]
+            ds[k] = -rp[k] - acc
+            dl[k] = sig[k] * (acc + rp[k]) - dl[k]
+            if ds[k] < 0.0:
+                step_s = min(step_s, -s[k] / ds[k])
+            if dl[k] < 0.0:
+                step_l = min(step_l, -lam[k] / dl[k])
         if t < T:
             for a in range(nX):
                 acc = 0.0
@@ -301,20 +314,7 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, kst: 
                 xn[a] = acc
             for a in range(nX):
                 xt[a] = xn[a]
-    step_s = np.inf
-    step_l = np.inf
-    for k in range(m):
-        t = kst[k]
-        acc = 0.0
-        for i in range(p):
-            acc += cval[k, i] * dz[t, cidx[k, i]]
-        Gdz[k] = acc
-        ds[k] = -rp[k] - acc
-        dl[k] = sig[k] * (acc + rp[k]) - dl[k]
-        if ds[k] < 0.0:
-            step_s = min(step_s, -s[k] / ds[k])
-        if dl[k] < 0.0:
-            step_l = min(step_l, -lam[k] / dl[k])
+    m = ds.shape[0]
     mu_aff = 0.0
     if not corrector:
         alpha = min(1.0, step_s, step_l)
@@ -521,8 +521,16 @@ class RiccatiIPM(ProgrammeChecks):
             coef += [-dense[lo_rows], dense[hi_rows]]
             self._sides.append((fam, lo_rows, lo_idx, hi_rows, hi_idx))
         self.m = m
-        self._kst = np.ascontiguousarray(np.concatenate(kst) if kst else np.zeros(0), dtype=np.int64)
-        dense = np.concatenate(coef) if coef else np.zeros((0, nZ))
+        # the rows sorted by stage (those of stage t at rptr[t]:rptr[t+1]), each family's sides renumbered
+        kst = np.concatenate(kst) if kst else np.zeros(0, dtype=np.int64)
+        perm = np.argsort(kst, kind="stable")
+        new_pos = np.empty(m, dtype=np.int64)
+        new_pos[perm] = np.arange(m)
+        self._sides = [(fam, lo_rows, new_pos[lo_idx], hi_rows, new_pos[hi_idx])
+                       for fam, lo_rows, lo_idx, hi_rows, hi_idx in self._sides]
+        self._kst = np.ascontiguousarray(kst[perm], dtype=np.int64)
+        self._rptr = np.searchsorted(self._kst, np.arange(T + 2)).astype(np.int64)
+        dense = (np.concatenate(coef) if coef else np.zeros((0, nZ)))[perm]
         # each row's nonzero coefficients first (places and values, zero-padded to the longest row)
         nz = dense != 0.0
         p = max(int(nz.sum(axis=1).max(initial=0)), 1)
@@ -533,7 +541,6 @@ class RiccatiIPM(ProgrammeChecks):
         used = np.flatnonzero(np.any(self._A != 0.0, axis=(0, 1)) | np.any(self._A != 0.0, axis=(0, 2)))
         nA = int(used.max()) + 1 if used.size else 0
         self._sizes = ((0,) * nX, (0,) * nu, (0,) * nA)
-        self._Ht = np.empty((T + 1, nZ, nZ))
         self._K = np.zeros((N, nu, nX))
         self._L = np.zeros((N, nu, nu))
         self._fallback = None
@@ -665,11 +672,11 @@ class RiccatiIPM(ProgrammeChecks):
         arrays, or the reason it stopped without an optimum."""
         opt = self.options
         A, B, H, kst, cidx, cval, N = self._A, self._B, self._H, self._kst, self._cidx, self._cval, self.N
-        K, L, Ht, sizes = self._K, self._L, self._Ht, self._sizes
+        K, L, rptr, sizes = self._K, self._L, self._rptr, self._sizes
         m = self.m
         shape = q.shape
-        Z, dZ, g, grad = np.zeros(shape), np.zeros(shape), np.empty(shape), np.empty(shape)
-        rp, sig, Gdz, ds_a, dl_a, ds, dl = (np.zeros(m) for _ in range(7))
+        Z, dZ, grad = np.zeros(shape), np.zeros(shape), np.empty(shape)
+        rp, sig, ds_a, dl_a, ds, dl = (np.zeros(m) for _ in range(6))
         nu_eq = np.zeros((self.T, self.nX))
         st = np.zeros(13)
         s, lam = np.ones(m), np.ones(m)
@@ -678,13 +685,13 @@ class RiccatiIPM(ProgrammeChecks):
             self._residuals(A, B, H, kst, cidx, cval, q, b, Z, s, lam, SIGMA_MAX, N, grad, nu_eq, rp, sig, st, *sizes)
 
         def direction(corrector: bool, centre_mu: float, ds_: np.ndarray, dl_: np.ndarray) -> tuple:
-            return self._direction(A, B, K, L, kst, cidx, cval, grad, rp, sig, s, lam, ds_a, dl_a, centre_mu, corrector, N,
-                                   g, dZ, Gdz, ds_, dl_, *sizes)
+            return self._direction(A, B, K, L, rptr, cidx, cval, grad, rp, sig, s, lam, ds_a, dl_a, centre_mu, corrector,
+                                   N, dZ, ds_, dl_, *sizes)
 
         # the starting point (Nocedal and Wright, section 16.6): the affine step from z = 0, s = lambda = 1, with
         # s + ds and lambda + d lambda moved to at least 1
         residuals()
-        if self._factor(A, B, H, kst, cidx, cval, sig, N, Ht, K, L, *sizes) >= 0:
+        if self._factor(A, B, H, rptr, cidx, cval, sig, N, K, L, *sizes) >= 0:
             return "a stage's Hessian is not positive definite at the starting point"
         direction(False, 0.0, ds_a, dl_a)
         Z[:] = dZ
@@ -705,7 +712,7 @@ class RiccatiIPM(ProgrammeChecks):
             mu = sl / m if m else 0.0
             # the barrier weights are capped at SIGMA_MAX (beyond it the Schur complements of the factorisation lose
             # the weights' digits, eps Sigma > R); a capped row takes s~ = lambda / Sigma for s in the Newton system
-            if self._factor(A, B, H, kst, cidx, cval, sig, N, Ht, K, L, *sizes) >= 0:
+            if self._factor(A, B, H, rptr, cidx, cval, sig, N, K, L, *sizes) >= 0:
                 return f"a stage's Hessian lost positive definiteness at iteration {it}"
             _, _, mu_aff = direction(False, 0.0, ds_a, dl_a)  # predictor (affine scaling)
             centre = (mu_aff / m / mu) ** 3 if mu > 0 else 0.0

@@ -20,7 +20,7 @@ import pytest
 import scipy.sparse as sp
 
 from tests.optimality.test_structured_qp import TIGHT_PIQP, case, random_plant
-from workbench import InfeasibleError, NormOptimal, _jit, lift, vec
+from workbench import InfeasibleError, NormOptimal, Plant, _jit, lift, vec
 from workbench.convex import ConstraintFamily
 from workbench.exceptions import ArgumentError, CapabilityError, OutOfRangeError
 from workbench.riccati_ipm import RiccatiIPM
@@ -167,3 +167,27 @@ def test_norm_optimal_without_numba_uses_piqp(monkeypatch, capsys):
     ours = NormOptimal(solver="RICCATI_IPM", **kw).design(lifted, ref)
     assert ours.backend_ == "PIQP" and ours.method_ == "piqp"
     assert "RICCATI_IPM" in capsys.readouterr().err
+
+
+@needs_numba
+@pytest.mark.parametrize("plant", [Plant.from_ss([[0.9]], [[1.0]], [[0.5]], [[0.3]], dt=0.01),
+                                   Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(0.01),
+                                   Plant.from_ss([[0.5, 0.1], [0.0, 0.7]], [[0.0], [1.0]], [[1.0, 0.0]], dt=0.01)],
+                         ids=["r0", "r1", "r2"])
+def test_every_relative_degree_and_time_varying_weights(plant):
+    """Output sample i at time i + r: r = 0 (D != 0: the output row and the cost pair du(i) with dx(i), one stage),
+    r = 1, r = 2 (T = N + 1 stages, the last inputs without a transition); per-sample weights."""
+    N = 40
+    lifted = lift(plant, N)
+    rng = np.random.default_rng(7)
+    ref = np.sin(2 * np.pi * np.arange(N) / N)[:, None]
+    op = NormOptimal(Q=rng.uniform(0.5, 2.0, N), R=1e-2, bounds=(-0.3, 0.3), rate_bounds=(-0.05, 0.05),
+                     output_bounds=(-0.9, 0.9), solver="PIQP").design(lifted, ref)
+    u = np.zeros(N)
+    e = vec(ref) - vec(lifted.response(u[:, None]))
+    ipm = RiccatiIPM(op.programme_)
+    a, b = ipm.solve(u, e), PIQPProgramme(op.programme_).solve(u, e)
+    assert ipm.delegations_ == 0, ipm.last_delegation_
+    assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
+    assert a.certificate.max_residual < 1e-6, a.certificate
+    assert a.certificate.active["input bounds"] > 0, a.certificate.active  # (the rate bounds too, but for r = 1)
