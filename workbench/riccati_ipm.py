@@ -202,8 +202,8 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, rptr: np.ndarray, cidx:
 @_jit.njit
 def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr: np.ndarray, cidx: np.ndarray,
                cval: np.ndarray, grad: np.ndarray, rp: np.ndarray, sig: np.ndarray, s: np.ndarray, lam: np.ndarray,
-               ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float, corrector: bool, N: int, dz: np.ndarray,
-               ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> tuple:
+               inv: np.ndarray, ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float, corrector: bool, N: int,
+               dz: np.ndarray, ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> tuple:
     r"""One direction on the factors of :func:`_factor`, with :math:`\tilde s = \lambda / \Sigma` (``s`` where the
     weight is not capped) and :math:`r_c / \tilde s` of the predictor (:math:`r_c = s \lambda`) or, if
     ``corrector``, of the corrector (:math:`r_c = s \lambda + ds_a\, d\lambda_a - \sigma\mu`, ``centre_mu``
@@ -216,7 +216,8 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
 
     forwards :math:`X_0 = 0`, :math:`v_t = K_t X_t + k_t`, :math:`X_{t+1} = A_t X_t + B_t v_t`; then
     :math:`ds = -r_p - G\,dz`, :math:`d\lambda = \Sigma (G\,dz + r_p) - r_c / \tilde s`, stage by stage in the two
-    sweeps. ``dz`` is a ``(T+1, nZ)`` stage array (``dz[t, nX:] = 0`` for ``t >= N``); the other arguments as in
+    sweeps. ``dz`` is a ``(T+1, nZ)`` stage array (``dz[t, nX:] = 0`` for ``t >= N``); ``inv`` ``(3, m)`` holds
+    :math:`1 / \tilde s, 1 / s, 1 / \lambda` (:func:`_residuals`: no division here); the other arguments as in
     :func:`_factor`.
     Returns the largest steps keeping :math:`s` and :math:`\lambda` nonnegative (inf if none binds) and, for the
     predictor, :math:`\sum (s + \alpha ds)(\lambda + \alpha d\lambda)` at :math:`\alpha = \min(1, \text{steps})`."""
@@ -240,7 +241,7 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
             rc = s[k] * lam[k]
             if corrector:
                 rc += ds_a[k] * dl_a[k] - centre_mu
-            dl[k] = rc * sig[k] / lam[k]  # r_c / s~, kept in dl until the forward sweep
+            dl[k] = rc * inv[0, k]  # r_c / s~, kept in dl until the forward sweep
             w = sig[k] * rp[k] - dl[k]
             for i in range(p):
                 gt[cidx[k, i]] += cval[k, i] * w
@@ -277,8 +278,8 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
                 dz[t, nX + j] = 0.0
         for a in range(nX):
             sv[a] = sn[a]
-    step_s = np.inf
-    step_l = np.inf
+    worst_s = 0.0  # the largest -ds / s and -d lambda / lambda: the steps are their inverses
+    worst_l = 0.0
     for a in range(nX):
         xt[a] = 0.0
     for t in range(T + 1):
@@ -298,10 +299,8 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
                 acc += cval[k, i] * dz[t, cidx[k, i]]
             ds[k] = -rp[k] - acc
             dl[k] = sig[k] * (acc + rp[k]) - dl[k]
-            if ds[k] < 0.0:
-                step_s = min(step_s, -s[k] / ds[k])
-            if dl[k] < 0.0:
-                step_l = min(step_l, -lam[k] / dl[k])
+            worst_s = max(worst_s, -ds[k] * inv[1, k])
+            worst_l = max(worst_l, -dl[k] * inv[2, k])
         if t < T:
             for a in range(nX):
                 acc = 0.0
@@ -314,6 +313,8 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
                 xn[a] = acc
             for a in range(nX):
                 xt[a] = xn[a]
+    step_s = 1.0 / worst_s if worst_s > 0.0 else np.inf
+    step_l = 1.0 / worst_l if worst_l > 0.0 else np.inf
     m = ds.shape[0]
     mu_aff = 0.0
     if not corrector:
@@ -326,7 +327,7 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
 @_jit.njit
 def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
                q: np.ndarray, b: np.ndarray, z: np.ndarray, s: np.ndarray, lam: np.ndarray, sigma_max: float, N: int,
-               grad: np.ndarray, nu_eq: np.ndarray, rp: np.ndarray, sig: np.ndarray, out: np.ndarray,
+               grad: np.ndarray, nu_eq: np.ndarray, rp: np.ndarray, sig: np.ndarray, inv: np.ndarray, out: np.ndarray,
                sx: tuple, su: tuple, sa: tuple) -> None:
     r"""The residuals of the iterate ``(z, s, lambda)`` and the norms of the stopping test, in one pass.
 
@@ -334,7 +335,8 @@ def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cid
     :math:`X_{t+1} - A_t X_t - B_t v_t = 0` that make the stationarity in the states exact, backwards,
     :math:`\nu_{t-1} = A_t^T \nu_t - \nabla^X_t` (:math:`\nu_T = 0`; ``nu_eq`` ``(T, nX)``), and the remaining
     stationarity residual in the inputs :math:`r^v_t = \nabla^v_t - B_t^T \nu_t`; :math:`r_p = G z + s - b`;
-    :math:`\Sigma = \min(\lambda / s, \Sigma_{max})`. ``out``: the largest :math:`|r_p|, |G z|, |s|, |b|, |r^v|,
+    :math:`\Sigma = \min(\lambda / s, \Sigma_{max})` and ``inv`` :math:`= (\Sigma / \lambda, 1 / s, 1 / \lambda)`
+    (:math:`\Sigma / \lambda = 1 / \tilde s`, see :func:`_direction`). ``out``: the largest :math:`|r_p|, |G z|, |s|, |b|, |r^v|,
     |H z|, |q|, |G^T \lambda|, |\lambda|`, then :math:`z^T H z, q^T z, b^T \lambda, s^T \lambda`.
     """
     T = grad.shape[0] - 1
@@ -353,7 +355,12 @@ def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cid
             acc += cval[k, i] * z[t, cidx[k, i]]
             grad[t, cidx[k, i]] += cval[k, i] * lk
         rp[k] = acc + s[k] - b[k]
-        sig[k] = min(lk / s[k], sigma_max)
+        i_s = 1.0 / s[k]
+        i_l = 1.0 / lk
+        sig[k] = min(lk * i_s, sigma_max)
+        inv[0, k] = sig[k] * i_l
+        inv[1, k] = i_s
+        inv[2, k] = i_l
         n_rp = max(n_rp, abs(rp[k]))
         n_gz = max(n_gz, abs(acc))
         n_s = max(n_s, abs(s[k]))
@@ -677,16 +684,18 @@ class RiccatiIPM(ProgrammeChecks):
         shape = q.shape
         Z, dZ, grad = np.zeros(shape), np.zeros(shape), np.empty(shape)
         rp, sig, ds_a, dl_a, ds, dl = (np.zeros(m) for _ in range(6))
+        inv = np.zeros((3, m))
         nu_eq = np.zeros((self.T, self.nX))
         st = np.zeros(13)
         s, lam = np.ones(m), np.ones(m)
 
         def residuals() -> None:
-            self._residuals(A, B, H, kst, cidx, cval, q, b, Z, s, lam, SIGMA_MAX, N, grad, nu_eq, rp, sig, st, *sizes)
+            self._residuals(A, B, H, kst, cidx, cval, q, b, Z, s, lam, SIGMA_MAX, N, grad, nu_eq, rp, sig, inv, st,
+                            *sizes)
 
         def direction(corrector: bool, centre_mu: float, ds_: np.ndarray, dl_: np.ndarray) -> tuple:
-            return self._direction(A, B, K, L, rptr, cidx, cval, grad, rp, sig, s, lam, ds_a, dl_a, centre_mu, corrector,
-                                   N, dZ, ds_, dl_, *sizes)
+            return self._direction(A, B, K, L, rptr, cidx, cval, grad, rp, sig, s, lam, inv, ds_a, dl_a, centre_mu,
+                                   corrector, N, dZ, ds_, dl_, *sizes)
 
         # the starting point (Nocedal and Wright, section 16.6): the affine step from z = 0, s = lambda = 1, with
         # s + ds and lambda + d lambda moved to at least 1
