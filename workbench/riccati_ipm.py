@@ -77,16 +77,19 @@ def compiled() -> bool:
 
 # ---------------------------------------------------------------------------- kernels
 @_jit.njit
-def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, rptr: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
-            sig: np.ndarray, N: int, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> int:
+def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, rptr: np.ndarray, gptr: np.ndarray, cidx: np.ndarray,
+            cval: np.ndarray, sig: np.ndarray, N: int, K: np.ndarray, L: np.ndarray, sx: tuple, su: tuple,
+            sa: tuple) -> int:
     r"""The barrier-augmented Riccati factorisation: backwards from :math:`V_{T+1} = 0`,
 
     .. math:: Q_t = H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T + (A_t\ B_t)^T V_{t+1} (A_t\ B_t), \quad
               K_t = -(Q^{vv}_t)^{-1} Q^{vX}_t, \quad V_t = Q^{XX}_t + Q^{Xv}_t K_t,
 
-    the gains ``K`` ``(N, nu, nX)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of :math:`Q^{vv}_t`. The rows
-    are sorted by stage, those of stage ``t`` at ``rptr[t]:rptr[t+1]``; ``cidx``, ``cval`` ``(m, p)`` the places and
-    values of each row's nonzero coefficients (zero-padded), ``sig`` :math:`\Sigma`. ``H`` ``(T+1, nZ, nZ)``, ``A``
+    the gains ``K`` ``(N, nu, nX)`` and the lower Cholesky factors ``L`` ``(N, nu, nu)`` of :math:`Q^{vv}_t`. The
+    constraint rows :math:`a_r^T Z_t` are sorted by stage, those of stage ``t`` at ``rptr[t]:rptr[t+1]``, ``cidx``,
+    ``cval`` ``(m_r, p)`` the places and values of each one's nonzero coefficients (zero-padded); the slacks of row
+    ``r`` (its finite sides, lower first) are ``gptr[r]:gptr[r+1]``, with the weights ``sig`` :math:`\Sigma` (a row's
+    two sides add: :math:`(\pm a)(\pm a)^T = a a^T`). ``H`` ``(T+1, nZ, nZ)``, ``A``
     ``(1 or T, nX, nX)``, ``B`` ``(1 or min(N, T), nX, nu)``; ``sx``, ``su`` tuples of ``nX``, ``nu`` zeros
     (compile-time sizes, as in :mod:`workbench.riccati`), ``sa`` of ``nA``: only ``A[:, :nA, :nA]`` is nonzero (the
     previous input, a state, has no dynamics of its own). Returns -1, or the first stage whose :math:`Q^{vv}_t` is
@@ -111,13 +114,15 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, rptr: np.ndarray, cidx:
         for i in range(nZ):
             for j in range(nZ):
                 Qs[i, j] = H[t, i, j]
-        for k in range(rptr[t], rptr[t + 1]):
-            w = sig[k]
+        for r in range(rptr[t], rptr[t + 1]):
+            w = 0.0
+            for k in range(gptr[r], gptr[r + 1]):
+                w += sig[k]
             for i in range(p):
-                wi = w * cval[k, i]
-                ii = cidx[k, i]
+                wi = w * cval[r, i]
+                ii = cidx[r, i]
                 for j in range(p):
-                    Qs[ii, cidx[k, j]] += wi * cval[k, j]
+                    Qs[ii, cidx[r, j]] += wi * cval[r, j]
         for a in range(nX):
             for b in range(nX):
                 Qxx[a, b] = Qs[a, b]
@@ -200,10 +205,11 @@ def _factor(A: np.ndarray, B: np.ndarray, H: np.ndarray, rptr: np.ndarray, cidx:
 
 
 @_jit.njit
-def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr: np.ndarray, cidx: np.ndarray,
-               cval: np.ndarray, grad: np.ndarray, rp: np.ndarray, sig: np.ndarray, s: np.ndarray, lam: np.ndarray,
-               inv: np.ndarray, ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float, corrector: bool, N: int,
-               dz: np.ndarray, ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> tuple:
+def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr: np.ndarray, gptr: np.ndarray,
+               sgn: np.ndarray, cidx: np.ndarray, cval: np.ndarray, grad: np.ndarray, rp: np.ndarray, sig: np.ndarray,
+               s: np.ndarray, lam: np.ndarray, inv: np.ndarray, ds_a: np.ndarray, dl_a: np.ndarray, centre_mu: float,
+               corrector: bool, N: int, dz: np.ndarray, ds: np.ndarray, dl: np.ndarray, sx: tuple, su: tuple,
+               sa: tuple) -> tuple:
     r"""One direction on the factors of :func:`_factor`, with :math:`\tilde s = \lambda / \Sigma` (``s`` where the
     weight is not capped) and :math:`r_c / \tilde s` of the predictor (:math:`r_c = s \lambda`) or, if
     ``corrector``, of the corrector (:math:`r_c = s \lambda + ds_a\, d\lambda_a - \sigma\mu`, ``centre_mu``
@@ -217,8 +223,8 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
     forwards :math:`X_0 = 0`, :math:`v_t = K_t X_t + k_t`, :math:`X_{t+1} = A_t X_t + B_t v_t`; then
     :math:`ds = -r_p - G\,dz`, :math:`d\lambda = \Sigma (G\,dz + r_p) - r_c / \tilde s`, stage by stage in the two
     sweeps. ``dz`` is a ``(T+1, nZ)`` stage array (``dz[t, nX:] = 0`` for ``t >= N``); ``inv`` ``(3, m)`` holds
-    :math:`1 / \tilde s, 1 / s, 1 / \lambda` (:func:`_residuals`: no division here); the other arguments as in
-    :func:`_factor`.
+    :math:`1 / \tilde s, 1 / s, 1 / \lambda` (:func:`_residuals`: no division here), ``sgn`` the sign of each slack's
+    row (:math:`G z` of slack ``k`` is ``sgn[k]`` :math:`a_r^T z`); the other arguments as in :func:`_factor`.
     Returns the largest steps keeping :math:`s` and :math:`\lambda` nonnegative (inf if none binds) and, for the
     predictor, :math:`\sum (s + \alpha ds)(\lambda + \alpha d\lambda)` at :math:`\alpha = \min(1, \text{steps})`."""
     T = dz.shape[0] - 1
@@ -237,14 +243,16 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
         nxt = t < T
         for i in range(nZ):
             gt[i] = grad[t, i]
-        for k in range(rptr[t], rptr[t + 1]):
-            rc = s[k] * lam[k]
-            if corrector:
-                rc += ds_a[k] * dl_a[k] - centre_mu
-            dl[k] = rc * inv[0, k]  # r_c / s~, kept in dl until the forward sweep
-            w = sig[k] * rp[k] - dl[k]
+        for r in range(rptr[t], rptr[t + 1]):
+            w = 0.0
+            for k in range(gptr[r], gptr[r + 1]):
+                rc = s[k] * lam[k]
+                if corrector:
+                    rc += ds_a[k] * dl_a[k] - centre_mu
+                dl[k] = rc * inv[0, k]  # r_c / s~, kept in dl until the forward sweep
+                w += sgn[k] * (sig[k] * rp[k] - dl[k])
             for i in range(p):
-                gt[cidx[k, i]] += cval[k, i] * w
+                gt[cidx[r, i]] += cval[r, i] * w
         for a in range(nX):
             acc = gt[a]
             if nxt and a < nA:
@@ -293,14 +301,16 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
                 for a in range(nX):
                     acc += K[t, j, a] * xt[a]
                 dz[t, nX + j] = acc
-        for k in range(rptr[t], rptr[t + 1]):
-            acc = 0.0
+        for r in range(rptr[t], rptr[t + 1]):
+            az = 0.0
             for i in range(p):
-                acc += cval[k, i] * dz[t, cidx[k, i]]
-            ds[k] = -rp[k] - acc
-            dl[k] = sig[k] * (acc + rp[k]) - dl[k]
-            worst_s = max(worst_s, -ds[k] * inv[1, k])
-            worst_l = max(worst_l, -dl[k] * inv[2, k])
+                az += cval[r, i] * dz[t, cidx[r, i]]
+            for k in range(gptr[r], gptr[r + 1]):
+                acc = sgn[k] * az
+                ds[k] = -rp[k] - acc
+                dl[k] = sig[k] * (acc + rp[k]) - dl[k]
+                worst_s = max(worst_s, -ds[k] * inv[1, k])
+                worst_l = max(worst_l, -dl[k] * inv[2, k])
         if t < T:
             for a in range(nX):
                 acc = 0.0
@@ -325,10 +335,10 @@ def _direction(A: np.ndarray, B: np.ndarray, K: np.ndarray, L: np.ndarray, rptr:
 
 
 @_jit.njit
-def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cidx: np.ndarray, cval: np.ndarray,
-               q: np.ndarray, b: np.ndarray, z: np.ndarray, s: np.ndarray, lam: np.ndarray, sigma_max: float, N: int,
-               grad: np.ndarray, nu_eq: np.ndarray, rp: np.ndarray, sig: np.ndarray, inv: np.ndarray, out: np.ndarray,
-               sx: tuple, su: tuple, sa: tuple) -> None:
+def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, gptr: np.ndarray, sgn: np.ndarray,
+               cidx: np.ndarray, cval: np.ndarray, q: np.ndarray, b: np.ndarray, z: np.ndarray, s: np.ndarray,
+               lam: np.ndarray, sigma_max: float, N: int, grad: np.ndarray, nu_eq: np.ndarray, rp: np.ndarray,
+               sig: np.ndarray, inv: np.ndarray, out: np.ndarray, sx: tuple, su: tuple, sa: tuple) -> None:
     r"""The residuals of the iterate ``(z, s, lambda)`` and the norms of the stopping test, in one pass.
 
     ``grad`` :math:`= H z + q + G^T \lambda` (stage arrays); the multipliers :math:`\nu_t` of the dynamics rows
@@ -336,38 +346,44 @@ def _residuals(A: np.ndarray, B: np.ndarray, H: np.ndarray, kst: np.ndarray, cid
     :math:`\nu_{t-1} = A_t^T \nu_t - \nabla^X_t` (:math:`\nu_T = 0`; ``nu_eq`` ``(T, nX)``), and the remaining
     stationarity residual in the inputs :math:`r^v_t = \nabla^v_t - B_t^T \nu_t`; :math:`r_p = G z + s - b`;
     :math:`\Sigma = \min(\lambda / s, \Sigma_{max})` and ``inv`` :math:`= (\Sigma / \lambda, 1 / s, 1 / \lambda)`
-    (:math:`\Sigma / \lambda = 1 / \tilde s`, see :func:`_direction`). ``out``: the largest :math:`|r_p|, |G z|, |s|, |b|, |r^v|,
+    (:math:`\Sigma / \lambda = 1 / \tilde s`, see :func:`_direction`); the rows as in :func:`_factor` and
+    :func:`_direction`, ``kst`` the stage of each. ``out``: the largest :math:`|r_p|, |G z|, |s|, |b|, |r^v|,
     |H z|, |q|, |G^T \lambda|, |\lambda|`, then :math:`z^T H z, q^T z, b^T \lambda, s^T \lambda`.
     """
     T = grad.shape[0] - 1
     nX, nu, nA = len(sx), len(su), len(sa)
     nZ = nX + nu
-    m, p = cidx.shape
+    mr, p = cidx.shape
     for t in range(T + 1):
         for i in range(nZ):
             grad[t, i] = 0.0
     n_rp = n_gz = n_s = n_b = n_l = bl = sl = 0.0
-    for k in range(m):
-        t = kst[k]
-        acc = 0.0
-        lk = lam[k]
+    for r in range(mr):
+        t = kst[r]
+        az = 0.0
         for i in range(p):
-            acc += cval[k, i] * z[t, cidx[k, i]]
-            grad[t, cidx[k, i]] += cval[k, i] * lk
-        rp[k] = acc + s[k] - b[k]
-        i_s = 1.0 / s[k]
-        i_l = 1.0 / lk
-        sig[k] = min(lk * i_s, sigma_max)
-        inv[0, k] = sig[k] * i_l
-        inv[1, k] = i_s
-        inv[2, k] = i_l
-        n_rp = max(n_rp, abs(rp[k]))
-        n_gz = max(n_gz, abs(acc))
-        n_s = max(n_s, abs(s[k]))
-        n_b = max(n_b, abs(b[k]))
-        n_l = max(n_l, abs(lk))
-        bl += b[k] * lk
-        sl += s[k] * lk
+            az += cval[r, i] * z[t, cidx[r, i]]
+        lr = 0.0
+        for k in range(gptr[r], gptr[r + 1]):
+            lr += sgn[k] * lam[k]
+        for i in range(p):
+            grad[t, cidx[r, i]] += cval[r, i] * lr
+        n_gz = max(n_gz, abs(az))
+        for k in range(gptr[r], gptr[r + 1]):
+            lk = lam[k]
+            rp[k] = sgn[k] * az + s[k] - b[k]
+            i_s = 1.0 / s[k]
+            i_l = 1.0 / lk
+            sig[k] = min(lk * i_s, sigma_max)
+            inv[0, k] = sig[k] * i_l
+            inv[1, k] = i_s
+            inv[2, k] = i_l
+            n_rp = max(n_rp, abs(rp[k]))
+            n_s = max(n_s, abs(s[k]))
+            n_b = max(n_b, abs(b[k]))
+            n_l = max(n_l, abs(lk))
+            bl += b[k] * lk
+            sl += s[k] * lk
     n_gt = n_hz = n_q = zhz = qz = 0.0
     for t in range(T + 1):
         for i in range(nZ):
@@ -514,27 +530,37 @@ class RiccatiIPM(ProgrammeChecks):
         self._loc = np.where(is_in, nX + j % nu, (j - n_in) % max(nx, 1))  # the place in its stage vector
         self._stage_dynamics(owner, qp, aug)
         self._stage_objective(owner, qp)
-        # one inequality row a_k^T Z_{t_k} <= b_k per finite side
-        kst, coef, self._sides = [], [], []
-        m = 0
+        # the constraint rows a_r^T Z_t with a finite side, and one slack per finite side: -a^T Z + s = -(l - o)
+        # (sign -1) and a^T Z + s = h - o (sign +1), the lower first
+        kst, coef, fin = [], [], []
         for fam, A, rows, cols, t_row, same in fams:
             loc = np.where(same, self._loc[cols], nx + cols % nu)
             dense = np.zeros((A.shape[0], nZ))
             np.add.at(dense, (rows, loc), A.data)
-            lo_rows, hi_rows = np.flatnonzero(np.isfinite(fam.lower)), np.flatnonzero(np.isfinite(fam.upper))
-            lo_idx, hi_idx = m + np.arange(lo_rows.size), m + lo_rows.size + np.arange(hi_rows.size)
-            m += lo_rows.size + hi_rows.size
-            kst += [t_row[lo_rows], t_row[hi_rows]]
-            coef += [-dense[lo_rows], dense[hi_rows]]
-            self._sides.append((fam, lo_rows, lo_idx, hi_rows, hi_idx))
-        self.m = m
-        # the rows sorted by stage (those of stage t at rptr[t]:rptr[t+1]), each family's sides renumbered
+            fin_l, fin_h = np.isfinite(fam.lower), np.isfinite(fam.upper)
+            g_rows = np.flatnonzero(fin_l | fin_h)
+            kst.append(t_row[g_rows])
+            coef.append(dense[g_rows])
+            fin.append((fam, g_rows, fin_l[g_rows], fin_h[g_rows]))
         kst = np.concatenate(kst) if kst else np.zeros(0, dtype=np.int64)
+        has_lo = np.concatenate([f[2] for f in fin]) if fin else np.zeros(0, dtype=bool)
+        has_hi = np.concatenate([f[3] for f in fin]) if fin else np.zeros(0, dtype=bool)
+        # sorted by stage (the rows of stage t at rptr[t]:rptr[t+1], their slacks at gptr[r]:gptr[r+1])
         perm = np.argsort(kst, kind="stable")
-        new_pos = np.empty(m, dtype=np.int64)
-        new_pos[perm] = np.arange(m)
-        self._sides = [(fam, lo_rows, new_pos[lo_idx], hi_rows, new_pos[hi_idx])
-                       for fam, lo_rows, lo_idx, hi_rows, hi_idx in self._sides]
+        new_pos = np.empty(perm.size, dtype=np.int64)
+        new_pos[perm] = np.arange(perm.size)
+        lo_s, hi_s = has_lo[perm], has_hi[perm]
+        self._gptr = np.concatenate([[0], np.cumsum(lo_s.astype(np.int64) + hi_s)]).astype(np.int64)
+        m = int(self._gptr[-1])
+        sgn = np.ones(m)
+        sgn[self._gptr[:-1][lo_s]] = -1.0
+        self._sgn = sgn
+        self._sides, off = [], 0
+        for fam, g_rows, fl, fh in fin:
+            gi = new_pos[off + np.arange(g_rows.size)]
+            off += g_rows.size
+            self._sides.append((fam, g_rows[fl], self._gptr[gi[fl]], g_rows[fh], self._gptr[gi[fh]] + fl[fh]))
+        self.m = m
         self._kst = np.ascontiguousarray(kst[perm], dtype=np.int64)
         self._rptr = np.searchsorted(self._kst, np.arange(T + 2)).astype(np.int64)
         dense = (np.concatenate(coef) if coef else np.zeros((0, nZ)))[perm]
@@ -679,6 +705,7 @@ class RiccatiIPM(ProgrammeChecks):
         arrays, or the reason it stopped without an optimum."""
         opt = self.options
         A, B, H, kst, cidx, cval, N = self._A, self._B, self._H, self._kst, self._cidx, self._cval, self.N
+        gptr, sgn = self._gptr, self._sgn
         K, L, rptr, sizes = self._K, self._L, self._rptr, self._sizes
         m = self.m
         shape = q.shape
@@ -690,17 +717,17 @@ class RiccatiIPM(ProgrammeChecks):
         s, lam = np.ones(m), np.ones(m)
 
         def residuals() -> None:
-            self._residuals(A, B, H, kst, cidx, cval, q, b, Z, s, lam, SIGMA_MAX, N, grad, nu_eq, rp, sig, inv, st,
-                            *sizes)
+            self._residuals(A, B, H, kst, gptr, sgn, cidx, cval, q, b, Z, s, lam, SIGMA_MAX, N, grad, nu_eq, rp, sig,
+                            inv, st, *sizes)
 
         def direction(corrector: bool, centre_mu: float, ds_: np.ndarray, dl_: np.ndarray) -> tuple:
-            return self._direction(A, B, K, L, rptr, cidx, cval, grad, rp, sig, s, lam, inv, ds_a, dl_a, centre_mu,
-                                   corrector, N, dZ, ds_, dl_, *sizes)
+            return self._direction(A, B, K, L, rptr, gptr, sgn, cidx, cval, grad, rp, sig, s, lam, inv, ds_a, dl_a,
+                                   centre_mu, corrector, N, dZ, ds_, dl_, *sizes)
 
         # the starting point (Nocedal and Wright, section 16.6): the affine step from z = 0, s = lambda = 1, with
         # s + ds and lambda + d lambda moved to at least 1
         residuals()
-        if self._factor(A, B, H, rptr, cidx, cval, sig, N, K, L, *sizes) >= 0:
+        if self._factor(A, B, H, rptr, gptr, cidx, cval, sig, N, K, L, *sizes) >= 0:
             return "a stage's Hessian is not positive definite at the starting point"
         direction(False, 0.0, ds_a, dl_a)
         Z[:] = dZ
@@ -721,7 +748,7 @@ class RiccatiIPM(ProgrammeChecks):
             mu = sl / m if m else 0.0
             # the barrier weights are capped at SIGMA_MAX (beyond it the Schur complements of the factorisation lose
             # the weights' digits, eps Sigma > R); a capped row takes s~ = lambda / Sigma for s in the Newton system
-            if self._factor(A, B, H, rptr, cidx, cval, sig, N, K, L, *sizes) >= 0:
+            if self._factor(A, B, H, rptr, gptr, cidx, cval, sig, N, K, L, *sizes) >= 0:
                 return f"a stage's Hessian lost positive definiteness at iteration {it}"
             _, _, mu_aff = direction(False, 0.0, ds_a, dl_a)  # predictor (affine scaling)
             centre = (mu_aff / m / mu) ** 3 if mu > 0 else 0.0
