@@ -27,13 +27,15 @@ each Newton system is the equality-constrained QP
     \min_{dz} \tfrac12 dz^T (H + G^T \Sigma G)\, dz + \big(H z + q + G^T (\lambda + \Sigma r_p - r_c / s)\big)^T dz
     \quad \text{s.t. the dynamics},
 
-whose stage Hessians are :math:`H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T`: one backward Riccati factorisation
-(:func:`_factor`, the recursion of :mod:`workbench.riccati` with the cross term :math:`H^{Xv}_t`; each
-:math:`H^{vv}_t` by Cholesky, ``O(N n^3)``) and, for the predictor and the corrector, two backward/forward
-sweeps (:func:`_solve`, ``O(N n^2)``) on the same factors (Rao, Wright and Rawlings, "Application of interior-
-point methods to model predictive control", JOTA 99, 1998). The multipliers of the dynamics come from the
-stationarity in the states, backwards (:func:`_costate`), so :func:`~workbench.convex.kkt_certificate`
-checks the solution as it checks PIQP's.
+whose stage Hessians are :math:`H_t + \sum_{t_k = t} \Sigma_k a_k a_k^T` (a two-sided row's sides add their
+weights): one backward Riccati factorisation (:func:`_factor`, the recursion of :mod:`workbench.riccati` with the
+cross term :math:`H^{Xv}_t`; each :math:`H^{vv}_t` by Cholesky, ``O(N n^3)``) and, for the predictor and the
+corrector, two backward/forward sweeps on the same factors (:func:`_direction`, ``O(N n^2)``; Rao, Wright and
+Rawlings, "Application of interior-point methods to model predictive control", JOTA 99, 1998). The weights
+:math:`\Sigma` are capped at :data:`SIGMA_MAX` (beyond it the Schur complements lose the weights' digits and
+the factorisation its definiteness, measured at tight tolerances). The multipliers of the dynamics come from the
+stationarity in the states, backwards (:func:`_residuals`), so :func:`~workbench.convex.kkt_certificate` checks
+the solution as it checks PIQP's.
 
 The data are scaled by :math:`\sigma` as :class:`~workbench.structured_qp.PIQPProgramme` scales them, and the
 iteration stops on PIQP's default tolerances (``eps_abs`` 1e-8, ``eps_rel`` 1e-9 on the primal and dual
@@ -41,8 +43,12 @@ residuals, the same for the duality gap). A solve that does not converge within 
 definiteness of a stage, or looks infeasible (the multipliers grow without bound) is handed to
 :class:`~workbench.structured_qp.PIQPProgramme` for that trial (it diagnoses an infeasibility and names the
 families); ``delegations_`` counts them and ``last_delegation_`` gives the reason. The kernels are compiled by
-numba (:mod:`workbench._jit`); without numba the solver refuses to run (their Python loops are some 100x
-slower than PIQP) unless ``allow_python=True`` (the tests' cross-check of the kernels).
+numba (:mod:`workbench._jit`); without numba the solver refuses to run (their Python loops take 7 s per trial at
+N = 1e3, where PIQP takes 25 ms) unless ``allow_python=True`` (the tests' cross-check of the kernels).
+
+Measured (``benchmarks/noilc.py``, the trial of its rows: 3 states, input and rate bounds, CPU time): 13 to 16
+iterations per trial, 2.6x less time than PIQP called directly at N = 1e3 and 2x at N = 1e4 and 1e5 (objectives
+equal to 1e-11). The first solve of a process loads the compiled kernels from numba's disk cache (0.5 s).
 """
 
 from __future__ import annotations
