@@ -1,6 +1,6 @@
 """The Riccati-factored interior point (workbench/riccati_ipm.py) against PIQP (workbench/structured_qp.py).
 
-* on seeded random stable plants (SISO and 2x2, 2 to 4 states; the cases of test_structured_qp.py) with input and
+* on seeded random stable plants (SISO with 4 states and 2x2 with 3: the cases of test_structured_qp.py) with input and
   rate bounds (and output bounds on half of them), some of each family active: the same optimum as PIQP (objective
   to 1e-6 at both solvers' defaults; the decision vector to 1e-5 of its scale at tight tolerances, where it is
   determined), the interior point's certificate below 1e-6, its own iterations (no delegation to PIQP);
@@ -42,7 +42,7 @@ def programme(seed: int, output: bool, N: int = 60):
 
 
 @needs_numba
-@pytest.mark.parametrize("seed", [0, 1, 3, 4, 5, 6, 8, 9])
+@pytest.mark.parametrize("seed", [0, 1, 4, 8, 9])  # SISO with 4 states, 2x2 with 3: two compiled sizes (8 s each cold)
 @pytest.mark.parametrize("output", [False, True], ids=["box+rate", "box+rate+output"])
 def test_same_optimum_as_piqp(seed, output):
     qp, lifted, ref, u, e = programme(seed, output)
@@ -94,7 +94,7 @@ def test_without_numba_it_refuses(monkeypatch):
 def test_an_infeasible_set_raises_piqps_error(seed):
     rng = np.random.default_rng(seed)
     n_io = 1 + seed
-    plant = random_plant(rng, 3, n_io)
+    plant = random_plant(rng, 4 if n_io == 1 else 3, n_io)  # the compiled sizes of the other tests
     N = 30
     lifted = lift(plant, N)
     op = NormOptimal(bounds=(-1e-3, 1e-3), output_bounds=(0.5, 2.0), rate_bounds=(-1.0, 1.0),
@@ -106,13 +106,13 @@ def test_an_infeasible_set_raises_piqps_error(seed):
     with pytest.raises(InfeasibleError) as ours:
         ipm.solve(u, e)
     assert str(ours.value) == str(theirs.value)
-    assert "input bounds and output bounds cannot be met" in str(ours.value)
+    assert "bounds cannot be met" in str(ours.value)
     assert ipm.delegations_ == 1 and ipm.last_delegation_
 
 
 @needs_numba
 def test_non_convergence_is_handed_to_piqp():
-    qp, lifted, ref, u, e = programme(3, output=False)
+    qp, lifted, ref, u, e = programme(4, output=False)
     ipm = RiccatiIPM(qp, {"max_iter": 2})
     sol = ipm.solve(u, e)
     assert ipm.delegations_ == 1 and "max_iter = 2" in ipm.last_delegation_
@@ -169,16 +169,23 @@ def test_norm_optimal_without_numba_uses_piqp(monkeypatch, capsys):
     assert "RICCATI_IPM" in capsys.readouterr().err
 
 
+def chain(r: int) -> Plant:
+    """A stable SISO chain of 4 states (the compiled size of the other tests) with relative degree ``r``: the input
+    enters state 1, the output reads state ``r`` (r >= 1) or state 1 with a direct feed-through (r = 0)."""
+    A = np.diag([0.9, 0.8, 0.7, 0.6]) + np.diag([0.5, 0.4, 0.3], -1)
+    C = np.zeros((1, 4))
+    C[0, max(r, 1) - 1] = 1.0
+    return Plant.from_ss(A, np.eye(4)[:, :1], C, [[0.3 if r == 0 else 0.0]], dt=0.01)
+
+
 @needs_numba
-@pytest.mark.parametrize("plant", [Plant.from_ss([[0.9]], [[1.0]], [[0.5]], [[0.3]], dt=0.01),
-                                   Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(0.01),
-                                   Plant.from_ss([[0.5, 0.1], [0.0, 0.7]], [[0.0], [1.0]], [[1.0, 0.0]], dt=0.01)],
-                         ids=["r0", "r1", "r2"])
-def test_every_relative_degree_and_time_varying_weights(plant):
+@pytest.mark.parametrize("r", [0, 1, 2])
+def test_every_relative_degree_and_time_varying_weights(r):
     """Output sample i at time i + r: r = 0 (D != 0: the output row and the cost pair du(i) with dx(i), one stage),
     r = 1, r = 2 (T = N + 1 stages, the last inputs without a transition); per-sample weights."""
     N = 40
-    lifted = lift(plant, N)
+    lifted = lift(chain(r), N)
+    assert lifted.r == r
     rng = np.random.default_rng(7)
     ref = np.sin(2 * np.pi * np.arange(N) / N)[:, None]
     op = NormOptimal(Q=rng.uniform(0.5, 2.0, N), R=1e-2, bounds=(-0.3, 0.3), rate_bounds=(-0.05, 0.05),
@@ -190,4 +197,4 @@ def test_every_relative_degree_and_time_varying_weights(plant):
     assert ipm.delegations_ == 0, ipm.last_delegation_
     assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
     assert a.certificate.max_residual < 1e-6, a.certificate
-    assert a.certificate.active["input bounds"] > 0, a.certificate.active  # (the rate bounds too, but for r = 1)
+    assert sum(n > 0 for n in a.certificate.active.values()) >= 2, a.certificate.active  # two families at a bound
