@@ -198,3 +198,17 @@ def test_every_relative_degree_and_time_varying_weights(r):
     assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
     assert a.certificate.max_residual < 1e-6, a.certificate
     assert sum(n > 0 for n in a.certificate.active.values()) >= 2, a.certificate.active  # two families at a bound
+
+
+@needs_numba
+def test_without_rate_bounds_no_extra_state():
+    """Input and output bounds only: the stage vector is the plant's state and input (no previous input)."""
+    op, lifted, ref, u, e = case(0)
+    qp = dataclasses.replace(op.programme_, families=tuple(f for f in op.programme_.families if f.name != "rate bounds"),
+                             _cache={})
+    ipm = RiccatiIPM(qp)
+    assert not ipm.augmented and ipm.nX == lifted.plant.nx
+    a, b = ipm.solve(u, e), PIQPProgramme(qp).solve(u, e)
+    assert ipm.delegations_ == 0, ipm.last_delegation_
+    assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
+    assert a.certificate.max_residual < 1e-6 and a.certificate.active["input bounds"] > 0
