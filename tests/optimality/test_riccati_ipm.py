@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from tests.optimality.test_structured_qp import TIGHT_PIQP, case, random_plant
 from workbench import InfeasibleError, NormOptimal, Plant, _jit, lift, vec
-from workbench.convex import ConstraintFamily
+from workbench.convex import ConstraintFamily, lifted_programme
 from workbench.exceptions import ArgumentError, CapabilityError, OutOfRangeError
 from workbench.riccati_ipm import RiccatiIPM
 from workbench.structured_qp import PIQPProgramme
@@ -212,3 +212,26 @@ def test_without_rate_bounds_no_extra_state():
     assert ipm.delegations_ == 0, ipm.last_delegation_
     assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
     assert a.certificate.max_residual < 1e-6 and a.certificate.active["input bounds"] > 0
+
+
+@needs_numba
+def test_time_varying_dynamics():
+    """A linear time-varying model (lifted_programme's time_varying): the transitions read row by row from A_eq."""
+    N = 40
+    plant = chain(1)
+    lifted = lift(plant, N)
+    op = NormOptimal(R=1e-2, bounds=(-0.3, 0.3), rate_bounds=(-0.05, 0.05), solver="PIQP").design(lifted)
+    T = N + lifted.r - 1
+    wobble = 1.0 + 0.2 * np.sin(np.arange(T) / 3.0)
+    A_t = plant.A[None] * wobble[:, None, None]
+    B_t = plant.B[None] * wobble[:, None, None]
+    qp = lifted_programme(lifted, *op._weights, None, "sparse", lambda Y, Eu: list(op.programme_.families),
+                          time_varying=(A_t, B_t))
+    ref = np.sin(2 * np.pi * np.arange(N) / N)
+    u, e = np.zeros(N), ref.copy()
+    ipm = RiccatiIPM(qp)
+    assert ipm._A.shape[0] == T  # one transition per time
+    a, b = ipm.solve(u, e), PIQPProgramme(qp).solve(u, e)
+    assert ipm.delegations_ == 0, ipm.last_delegation_
+    assert abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
+    assert a.certificate.max_residual < 1e-6 and sum(a.certificate.active.values()) > 0
