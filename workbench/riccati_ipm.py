@@ -47,8 +47,9 @@ numba (:mod:`workbench._jit`); without numba the solver refuses to run (their Py
 N = 1e3, where PIQP takes 25 ms) unless ``allow_python=True`` (the tests' cross-check of the kernels).
 
 Measured (``benchmarks/noilc.py``, the trial of its rows: 3 states, input and rate bounds, CPU time): 13 to 16
-iterations per trial, 2.6x less time than PIQP called directly at N = 1e3 and 2x at N = 1e4 and 1e5 (objectives
-equal to 1e-11). The first solve of a process loads the compiled kernels from numba's disk cache (0.5 s).
+iterations per trial; 0.34, 0.45 and 0.41 times the CPU time of PIQP called directly at N = 1e3, 1e4 and 1e5
+(7.6 ms, 63 ms, 0.63 s; objectives equal to 1e-11). The first solve of a process loads the compiled kernels
+from numba's disk cache (0.5 s; a cold compilation takes about 8 s per size of the stage vector).
 """
 
 from __future__ import annotations
@@ -630,7 +631,7 @@ class RiccatiIPM(ProgrammeChecks):
         np.add.at(Ba, (t[sel], a[sel], col_loc[sel] - nX), -E.data[sel])
         if aug:
             Ba[:, nx:, :] = np.eye(nu)
-        if T > 1 and self.A_time_invariant(Aa):
+        if T > 1 and self._time_invariant(Aa):
             Aa[0] = Aa[1]  # A_0 acts on X_0 = 0 only: one block when the others agree
         self._A, self._B = _compact(Aa), _compact(Ba)
 
@@ -702,7 +703,7 @@ class RiccatiIPM(ProgrammeChecks):
         return self._fallback.solve(u, e)
 
     @staticmethod
-    def A_time_invariant(Aa: np.ndarray) -> bool:
+    def _time_invariant(Aa: np.ndarray) -> bool:
         """Whether the transitions from ``t = 1`` on share one matrix (``A_0`` acts on ``X_0 = 0`` only)."""
         return bool(np.array_equal(Aa[1:], np.broadcast_to(Aa[1], Aa[1:].shape)))
 
