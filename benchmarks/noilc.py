@@ -18,6 +18,7 @@ stuffing, solution recovery, the status check). The plant is 1/(s+1)^3 sampled a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import json
 import os
@@ -204,6 +205,27 @@ def interleaved(op: wb.NormOptimal, data, mats, vecs, rounds: int) -> tuple[list
     return ours, direct
 
 
+def _touch_piqp() -> None:
+    """Import PIQP and solve a one-variable QP: the shared library's pages (tens of MiB of code, resident once
+    touched) then belong to the baseline of either side (without this, whichever side first touches PIQP inside
+    the measured window pays for loading it, which is not memory of the trial)."""
+    import piqp
+
+    s = piqp.SparseSolver()
+    one = sp.csc_matrix(np.ones((1, 1)))
+    s.setup(one, np.ones(1), None, None, one, -np.ones(1), np.ones(1), -np.ones(1), np.ones(1))
+    s.solve()
+
+
+def _trim_heap() -> None:
+    """Return the C heap's free pages to the system (glibc ``malloc_trim(0)``): freed but resident memory left
+    over from building the data would otherwise absorb one side's allocations without raising its peak."""
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+
+
 def _rss_child(side: str, N: int) -> None:
     """In a fresh process (``noilc.py --rss SIDE N``): the lifted data and the programme built (the baseline),
     then one side's setup and three trials (ours: ``PIQPProgramme`` built, i.e. PIQP set up, and three
@@ -221,7 +243,9 @@ def _rss_child(side: str, N: int) -> None:
         PIQPProgramme._setup = setup
         op._solver = None
     u, e = data[0]
+    _touch_piqp()  # the library's code and its first allocations are in both baselines, not in either trial
     gc.collect()
+    _trim_heap()
 
     def status(key):
         with open("/proc/self/status") as f:
@@ -307,9 +331,18 @@ def ratios(quick: bool = False) -> list[dict]:
                          unit="x", detail=f"ours {ours:.4g} s ({op.backend_}), PIQP direct update+solve"
                                           f" {p_later:.4g} s; CPU time, medians of trials 2..{TRIALS} taken in turn"
                                           f" ({len(t_ours)} each); {acc}"))
-        rows.append(dict(target=f"constrained first/later trial {n}", measured=first / ours, limit=1.5, unit="x",
-                         detail=f"first {first:.4g} s, later {ours:.4g} s (median; CPU time); PIQP is set up at design"
-                                f" ({op.setup_time_:.3g} s, not in either)"))
+        # the first trial against later solves of the same trial's data (u = 0, the whole reference as error): the
+        # first trial's programme takes more iterations than a later one's, which is not a one-time cost
+        again = []
+        for _ in range(3 if N < 100000 else 1):
+            t0 = CLOCK()
+            op.update(data[0][0].reshape(-1, op.lifted_.nu), data[0][1].reshape(-1, op.lifted_.ny))
+            again.append(CLOCK() - t0)
+        same = statistics.median(again)
+        rows.append(dict(target=f"constrained first/later trial {n}", measured=first / same, limit=1.5, unit="x",
+                         detail=f"first {first:.4g} s, the same trial's data solved again {same:.4g} s (median; CPU"
+                                f" time); later trials {ours:.4g} s; PIQP is set up at design ({op.setup_time_:.3g} s,"
+                                " not in either)"))
         rows.append(dict(target=f"constrained trial ours/clarabel direct {n}", measured=ours / c_later,
                          limit=float("nan"), unit="x",
                          detail=f"ours {ours:.4g} s, clarabel direct update+solve {c_later:.4g} s (defaults; CPU"
