@@ -312,7 +312,17 @@ def riccati_ipm_vs_piqp(op: wb.NormOptimal, data, mats, vecs, rounds: int) -> di
 
 
 def ratios(quick: bool = False) -> list[dict]:
-    """Issue 14's rows for the constrained trial, N = 1e3, 1e4 (and 1e5 unless ``quick``)."""
+    """Issue 14's rows for the constrained trial, N = 1e3, 1e4 (and 1e5 unless ``quick``), with one BLAS thread:
+    the times are CPU time of the process, and OpenBLAS's idle threads spin for a while after each call (the error's
+    simulation before the first trial), which charged ~20 ms of nobody's work to the first trial at N = 1e3. PIQP
+    runs single-threaded either way."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return _ratios(quick)
+
+
+def _ratios(quick: bool) -> list[dict]:
     rows = []
     for N in (1000, 10000) + (() if quick else (100000,)):
         op, walls, data = trial_data(N)
