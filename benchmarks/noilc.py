@@ -344,7 +344,7 @@ def _ratios(quick: bool) -> list[dict]:
         # the first trial against later solves of the same trial's data (u = 0, the whole reference as error): the
         # first trial's programme takes more iterations than a later one's, which is not a one-time cost
         again = []
-        for _ in range(3 if N < 100000 else 1):
+        for _ in range(3):
             t0 = CLOCK()
             op.update(data[0][0].reshape(-1, op.lifted_.nu), data[0][1].reshape(-1, op.lifted_.ny))
             again.append(CLOCK() - t0)
