@@ -51,6 +51,22 @@ def notice(what: str, reason: str, fallback: str) -> None:
     _jit.notice(what, fallback, reason)
 
 
+_WARM: list[bool] = []
+
+
+def _warm_up(piqp) -> None:
+    """Once per process, a one-variable QP through PIQP (about 10 ms): the first solve of a process pays for the
+    library's pages and first allocations, which would otherwise land on the first trial (benchmarks/noilc.py: the
+    first trial at N = 1e3 took 1.6-2x a later one; design is where one-time costs belong)."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    one = sp.csc_matrix(np.ones((1, 1)))
+    s = piqp.SparseSolver()
+    s.setup(one, np.ones(1), None, None, None, None, None, -np.ones(1), np.ones(1))
+    s.solve()
+
+
 def piqp_available() -> bool:
     """True if the ``piqp`` package imports."""
     try:
@@ -232,6 +248,7 @@ class PIQPProgramme(ProgrammeChecks):
 
     def _setup(self, d: dict[str, np.ndarray | None]) -> None:
         """A new PIQP sparse solver with the settings, the matrices and the vectors ``d``."""
+        _warm_up(self._piqp)
         solver = self._piqp.SparseSolver()
         for key, value in self._settings.items():
             setattr(solver.settings, key, value)
