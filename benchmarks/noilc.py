@@ -37,8 +37,11 @@ PLANT = wb.Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0]).discretize(0.01)
 CONSTRAINED = dict(Q=1.0, R=1e-3, bounds=(-1.5, 1.5), rate_bounds=(-0.05, 0.05))
 #: trials per size in the rows (the first, then the later ones whose median is taken)
 TRIALS = 6
-#: the rows' clock: CPU time of this process (all its threads), less sensitive to other processes than wall time
-CLOCK = time.process_time
+#: the rows' clock: CPU time of the calling thread, less sensitive to other processes than wall time. Not the
+#: process's: an OpenBLAS worker left spinning by the error's simulation burned 30 ms of CPU during the first trial at
+#: N = 1e3 (seen per thread in /proc/self/task), which is nobody's work. PIQP, clarabel and the Riccati IPM run in
+#: the calling thread (checked the same way), so this counts all of each side's work.
+CLOCK = time.thread_time
 
 
 def reference(N: int) -> np.ndarray:

@@ -398,9 +398,11 @@ class Plant:
 
     # ------------------------------------------------------------------ poles and zeros
     def poles(self) -> np.ndarray:
-        """Eigenvalues of ``A``, sorted by decreasing modulus."""
-        p = np.linalg.eigvals(self.A) if self.nx else np.zeros(0, complex)
-        return p[np.argsort(-np.abs(p), kind="stable")]
+        """Eigenvalues of ``A``, sorted by decreasing modulus (computed once: ``A`` is read-only; a copy each call)."""
+        if "poles" not in self._cache:
+            p = np.linalg.eigvals(self.A) if self.nx else np.zeros(0, complex)
+            self._cache["poles"] = p[np.argsort(-np.abs(p), kind="stable")]
+        return self._cache["poles"].copy()
 
     def _margin(self, margin: float | None) -> float:
         """The stability margin: ``margin`` as given, or by default :data:`workbench.verdict.MARGIN`
