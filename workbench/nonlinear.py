@@ -728,11 +728,6 @@ def compiled_unavailable() -> str | None:
     return None
 
 
-def compile_notice(what: str, reason: str, fallback: str) -> None:
-    """One line on stderr, once per ``what``: the compiled path is missing for ``reason``; ``fallback`` runs."""
-    _jit.notice(what, fallback, reason)
-
-
 def cache_dir() -> Path | None:
     """The on-disk cache of compiled trials, ``$XDG_CACHE_HOME/ilc-workbench/compiled`` (default ``~/.cache/...``).
 
@@ -847,7 +842,7 @@ class CompiledRK4Trial:
         if not f.is_a("SXFunction"):
             reason = "the model is not a casadi SX Function (code generation needs the scalar graph)"
         if reason is not None:
-            compile_notice(what, reason, fallback)
+            _jit.notice(what, fallback, reason)
             return None
         x, u, h = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
         xn = _rk4_substep(f, x, u, h)
@@ -861,7 +856,7 @@ class CompiledRK4Trial:
         source = cg.dump() + _DRIVER.format(nx=nx, nu=nu, **{f"sz_{k}": v for k, v in sizes.items()})
         lib = _library(source, "wb_trial")
         if isinstance(lib, str):
-            compile_notice(what, lib, fallback)
+            _jit.notice(what, fallback, lib)
             return None
         ptr, c_int = ctypes.POINTER(ctypes.c_double), ctypes.c_int
         fn, jac_fn = lib.wb_trial, lib.wb_jacobians

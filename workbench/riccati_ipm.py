@@ -62,7 +62,8 @@ import scipy.sparse as sp
 from . import _jit
 from .convex import ProgrammeChecks, QuadraticProgramme, Solution
 from .exceptions import ArgumentError, ArgumentTypeError, CapabilityError, OutOfRangeError
-from .structured_qp import SIDE_RATIO
+from .riccati import _compact
+from .structured_qp import bounded_scale
 
 __all__ = ["DEFAULTS", "RiccatiIPM", "compiled"]
 
@@ -438,13 +439,6 @@ def _advance(z: np.ndarray, dz: np.ndarray, s: np.ndarray, ds: np.ndarray, lam: 
         lam[k] += alpha * dl[k]
 
 
-def _compact(W: np.ndarray) -> np.ndarray:
-    """``(n, p, q)`` blocks as one ``(1, p, q)`` block when all are equal (contiguous either way)."""
-    if W.shape[0] > 1 and np.array_equal(W, np.broadcast_to(W[:1], W.shape)):
-        W = W[:1]
-    return np.ascontiguousarray(W)
-
-
 def _inf(v: np.ndarray) -> float:
     return float(np.abs(v).max()) if v.size else 0.0
 
@@ -660,9 +654,7 @@ class RiccatiIPM(ProgrammeChecks):
             b[lo_idx], b[hi_idx] = -lo[lo_rows], hi[hi_rows]
             sides.append((None, lo, None, hi))
         sigma = self.scale_of(m, sides)
-        big = _inf(b)
-        if big > SIDE_RATIO * sigma:  # the bound on sides / sigma of PIQPProgramme._data
-            sigma = float(2.0 ** np.round(np.log2(big / SIDE_RATIO)))
+        sigma = bounded_scale(sigma, _inf(b))
         q = np.zeros((self.T + 1, self.nZ))
         q[self._st, self._loc] = qp.linear(u, e) / sigma
         b /= sigma

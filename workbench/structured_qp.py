@@ -27,11 +27,10 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from . import _jit
 from .convex import ConstraintFamily, ProgrammeChecks, QuadraticProgramme, Solution, check_status
 from .exceptions import ArgumentError, SolverFailure
 
-__all__ = ["PIQPProgramme", "notice", "piqp_available"]
+__all__ = ["PIQPProgramme", "bounded_scale", "piqp_available"]
 
 #: PIQP's status -> the cvxpy status name the workbench's status handling (check_status) reads
 _STATUS = {
@@ -46,9 +45,14 @@ SIDE_RATIO = 2.0**20
 INACCURATE_TOLERANCE = 1e-5
 
 
-def notice(what: str, reason: str, fallback: str) -> None:
-    """One line on stderr, once per ``what``: the PIQP path is missing for ``reason``; ``fallback`` runs."""
-    _jit.notice(what, fallback, reason)
+def bounded_scale(sigma: float, big: float) -> float:
+    """The scale :math:`\sigma` raised (by a power of 2) until the largest finite constraint side ``big`` is at most
+    :data:`SIDE_RATIO` times it. An interior point's duality gap carries sides / sigma times the multipliers: with
+    sides 1e9 times the data (a converged error against its bounds) the gap stalls above its tolerance; sides at
+    most SIDE_RATIO times sigma keep it solvable (the objective data then >= 1 / SIDE_RATIO of its scale)."""
+    if big > SIDE_RATIO * sigma:
+        return float(2.0 ** np.round(np.log2(big / SIDE_RATIO)))
+    return sigma
 
 
 _WARM: list[bool] = []
@@ -189,14 +193,9 @@ class PIQPProgramme(ProgrammeChecks):
             x_l, x_u = np.full(qp.n, -np.inf), np.full(qp.n, np.inf)
             x_l[cols], x_u[cols] = fam.lower - o, fam.upper - o
             sides.append((None, x_l[cols], None, x_u[cols]))
-        sigma = self.scale_of(m, sides)
-        # an interior point's duality gap carries sides / sigma times the multipliers: with sides 1e9 times the
-        # data (a converged error against its bounds) PIQP's gap stalls above its tolerance; sides at most
-        # SIDE_RATIO times sigma keep it solvable (the objective data then >= 1 / SIDE_RATIO of its scale)
         big = max((float(np.abs(v[np.isfinite(v)]).max(initial=0.0)) for _, lo, _, hi in sides for v in (lo, hi)),
                   default=0.0)
-        if big > SIDE_RATIO * sigma:
-            sigma = float(2.0 ** np.round(np.log2(big / SIDE_RATIO)))
+        sigma = bounded_scale(self.scale_of(m, sides), big)
         data = {"c": qp.linear(u, e), "h_l": h_l, "h_u": h_u, "x_l": x_l, "x_u": x_u}
         for v in data.values():
             if v is not None:

@@ -20,7 +20,7 @@ computed by the banded KKT system (:class:`~workbench.convex.BandedKKT`, no dens
 on request by a cached Cholesky factor of the dense :math:`G^T Q G + R`. With stage-wise constraints
 (input, rate and output bounds, linear rows coupling at most two consecutive samples) on the sparse
 state-space programme, PIQP solves it each trial, set up once and updated
-(:class:`~workbench.structured_qp.PIQPProgramme`, about 5x faster than cvxpy + clarabel here,
+(:class:`~workbench.structured_qp.PIQPProgramme`; timed against cvxpy + clarabel in
 ``benchmarks/noilc.py``); any other constrained programme is posed once in cvxpy and re-solved by
 clarabel (:class:`~workbench.convex.ConvexProgramme`), the general path and the cross-check.
 """
@@ -35,6 +35,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .. import _jit
 from .._sim_kernels import worth_compiling
 from .._validation import as_real_array
 from ..convex import (
@@ -64,7 +65,7 @@ from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, unvec, vec
 from ..riccati import RiccatiSweep
 from ..riccati import compiled as riccati_compiled
-from ..structured_qp import PIQPProgramme, notice, piqp_available
+from ..structured_qp import PIQPProgramme, piqp_available
 from .base import LearningOperator
 from .registry import register
 
@@ -284,14 +285,11 @@ class NormOptimal(LearningOperator):
                                       f" solver; installed: {', '.join(cp.installed_solvers())}")
         if self.constrained:
             backend = self._backend(qp, nu)
-            if backend == "RICCATI_IPM":
-                from .. import riccati_ipm
-            if backend == "RICCATI_IPM" and not riccati_ipm.compiled():
-                notice("NormOptimal: solver 'RICCATI_IPM'", "its kernels need numba", "PIQP")
-                backend = "PIQP"
             if backend == "RICCATI_IPM":  # opt-in: the Riccati-factored interior point (workbench.riccati_ipm)
+                from ..riccati_ipm import RiccatiIPM
+
                 self.method_ = "riccati_ipm"
-                self._solver = riccati_ipm.RiccatiIPM(qp, dict(self.solver_options or {}))
+                self._solver = RiccatiIPM(qp, dict(self.solver_options or {}))
             elif backend == "PIQP":
                 self.method_ = "piqp"
                 self._solver = PIQPProgramme(qp, dict(self.solver_options or {}))
@@ -330,15 +328,23 @@ class NormOptimal(LearningOperator):
             return None
 
     def _backend(self, qp: QuadraticProgramme, nu: int) -> str:
-        """The solver of the constrained programme: ``"PIQP"`` or a cvxpy solver name (see ``solver``)."""
+        """The solver of the constrained programme: ``"RICCATI_IPM"``, ``"PIQP"`` or a cvxpy solver name (see
+        ``solver``); ``"RICCATI_IPM"`` without numba is PIQP, with a notice."""
         if self.solver == "PIQP" and not piqp_available():
             raise ChoiceError(f"{type(self).__name__}.design: solver 'PIQP' needs the piqp package, which does not import")
+        if self.solver == "RICCATI_IPM":
+            from ..riccati_ipm import compiled as ipm_compiled
+
+            if ipm_compiled():
+                return "RICCATI_IPM"
+            _jit.notice("NormOptimal: solver 'RICCATI_IPM'", "PIQP", "its kernels need numba")
+            return "PIQP"
         if self.solver != "auto":
             return self.solver
         if self.solver_options is not None or qp.formulation != "sparse" or not all(stage_wise(f, nu) for f in qp.families):
             return "CLARABEL"
         if not piqp_available():
-            notice("NormOptimal: the constrained update", "piqp is not installed", "cvxpy + clarabel")
+            _jit.notice("NormOptimal: the constrained update", "cvxpy + clarabel", "piqp is not installed")
             return "CLARABEL"
         return "PIQP"
 
