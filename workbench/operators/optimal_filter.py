@@ -189,7 +189,7 @@ def _check_options(owner: str, n_causal, n_noncausal, plants, uncertainty, hf_bo
                     _nonneg_float(owner, "hf_bound[1] (bound)", hf_bound[1]))
     if not isinstance(solver, str):
         raise ArgumentTypeError(f"{owner}: solver must be the name of a cvxpy solver (a str); got {type(solver).__name__}")
-    if solver.upper() == "CLARABEL" and DIRECT_CLARABEL and _clarabel_available():
+    if _direct_clarabel(solver):
         pass  # solved by Clarabel directly: no cvxpy import (see _GridSOCP.solve)
     elif solver.upper() not in _cvxpy_solvers():
         raise SolverFailure(f"{owner}: solver must be the name of an installed cvxpy solver {_cvxpy_solvers()};"
@@ -197,6 +197,12 @@ def _check_options(owner: str, n_causal, n_noncausal, plants, uncertainty, hf_bo
     if solver_options is not None and not isinstance(solver_options, Mapping):
         raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
     return n_c, n_nc, plants, uncertainty, hf_bound, n_grid, solver.upper(), dict(solver_options or {})
+
+
+def _direct_clarabel(solver: str) -> bool:
+    """True if the SOCPs go to Clarabel's own interface (``solver`` names Clarabel, :data:`DIRECT_CLARABEL`, and
+    clarabel imports); otherwise through cvxpy."""
+    return solver.upper() == "CLARABEL" and DIRECT_CLARABEL and _clarabel_available()
 
 
 def _clarabel_available() -> bool:
@@ -497,7 +503,7 @@ class _GridSOCP:
         s_used = np.concatenate([p * self.m + np.flatnonzero(work) for p in range(self.n_plants)]) if self.n_s else []
         embed = sp.block_diag([sp.eye(1), sp.csr_matrix(self.Q), sp.eye(self.n_s, format="csc")[:, s_used]],
                               format="csr")  # y = embed @ y_reduced
-        if solver == "CLARABEL" and DIRECT_CLARABEL and _clarabel_available():
+        if _direct_clarabel(solver):
             status, y, duals, seconds = self._solve_clarabel(sub, embed, options, owner)
         else:
             status, y, duals, seconds = self._solve_cvxpy(sub, embed, solver, options, owner)
