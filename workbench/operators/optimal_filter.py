@@ -394,8 +394,32 @@ def optimal_fir(
     band = None if hf_bound is None else np.flatnonzero(w >= hf_bound[0])
     socp = _GridSOCP(A, E, scale, real, W, band, None if hf_bound is None else hf_bound[1])
 
-    # Exchange (cutting-plane) method: solve on a subset of the grid, add the grid points where the answer
-    # violates a cone (local maxima of the violation), repeat. It ends at the whole-grid optimum.
+    status, yv, duals, solve_time, iterations, work = _solve_exchange(socp, band, exchange, solver, options, owner)
+    certificate = _kkt(socp.cost, yv, socp.cones, duals, socp.slices)
+    check_status(owner, status, solver, "SOCP", certificate=certificate)
+
+    taps = (yv[socp.slices["taps"]] * scale).reshape(ny, n_taps)
+    filt = LearningFilter.from_fir(taps, lead=n_nc, dt=dt, name=f"optimal FIR ({n_nc} + {n_c} taps)")
+    HG = np.sum(Gs[0] * (E @ taps.T), axis=1)
+    grid_criterion = float(np.max(np.abs(1.0 - HG)))
+    crit = learning_criterion(plant, filt, method="exact")
+    robust = max([crit.value] + [learning_criterion(p, filt, method="exact").value for p in plants]) if plants else None
+    return OptimalFirResult(
+        filter=filt, taps=taps, lead=n_nc, objective=float(yv[0]), grid_criterion=grid_criterion, criterion=crit,
+        robust_criterion=robust, gap=crit.value - grid_criterion, frequencies=w, status=status,
+        certificate=certificate, solve_time=solve_time, working_frequencies=w[work], iterations=iterations,
+    )
+
+
+def _solve_exchange(socp: _GridSOCP, band: np.ndarray | None, exchange: bool, solver: str, options: dict,
+                    owner: str) -> tuple[str, np.ndarray, list, float, int, np.ndarray]:
+    """Solve ``socp`` over its whole grid: ``(status, y, duals, seconds, SOCPs solved, working points)``.
+
+    Exchange (cutting-plane) method: solve on a subset of the grid, add the grid points where the answer
+    violates a cone (local maxima of the violation), repeat. It ends at the whole-grid optimum. Without
+    ``exchange``: one SOCP over the whole grid.
+    """
+    m = socp.m
     work = np.ones(m, dtype=bool)
     if exchange:
         work[:] = False
@@ -417,34 +441,29 @@ def optimal_fir(
             break
         if iterations >= MAX_EXCHANGES:
             warnings.warn(f"{owner}: the exchange method stopped after {iterations} SOCPs with grid cones violated by"
-                          f" up to {viol.max():.3g}; try exchange=False", InaccurateSolutionWarning, stacklevel=2)
+                          f" up to {viol.max():.3g}; try exchange=False", InaccurateSolutionWarning, stacklevel=3)
             break
         work |= new
-    certificate = _kkt(socp.cost, yv, socp.cones, duals, socp.slices)
-    check_status(owner, status, solver, "SOCP", certificate=certificate)
-
-    taps = (yv[socp.slices["taps"]] * scale).reshape(ny, n_taps)
-    filt = LearningFilter.from_fir(taps, lead=n_nc, dt=dt, name=f"optimal FIR ({n_nc} + {n_c} taps)")
-    HG = np.sum(Gs[0] * (E @ taps.T), axis=1)
-    grid_criterion = float(np.max(np.abs(1.0 - HG)))
-    crit = learning_criterion(plant, filt, method="exact")
-    robust = max([crit.value] + [learning_criterion(p, filt, method="exact").value for p in plants]) if plants else None
-    return OptimalFirResult(
-        filter=filt, taps=taps, lead=n_nc, objective=float(yv[0]), grid_criterion=grid_criterion, criterion=crit,
-        robust_criterion=robust, gap=crit.value - grid_criterion, frequencies=w, status=status,
-        certificate=certificate, solve_time=solve_time, working_frequencies=w[work], iterations=iterations,
-    )
+    return status, yv, duals, solve_time, iterations, work
 
 
 class _GridSOCP:
-    r"""The cones of :func:`optimal_fir` on the whole grid, over ``y = (t, x, s)``.
+    r"""The cones of :func:`optimal_fir` on the whole grid, over ``y = (t, x, s)``,
 
-    ``x``: the scaled taps; ``s``: one slack :math:`s \ge |HG|` per plant and grid point (``uncertainty`` only).
+    .. math:: q_i \|1 - A_{p,i} x\| \le t - W_i s_{p,i}, \qquad \|(B_{p,i,1} x, \dots)\| \le s_{p,i}
+       \quad (\text{every grid point } i, \text{ plant } p).
+
+    ``x``: the scaled taps, :math:`A_{p,i} x = H G_p` at grid point ``i``; ``s``: one slack per plant and grid
+    point (only with ``W``). By default :math:`q = 1` and :math:`B = A` (the multiplicative disc
+    :math:`s \ge |HG|` of ``uncertainty``); ``weight`` gives a known :math:`q_i = |Q(e^{j\omega_i T})|` and
+    ``slack_maps`` other :math:`B` (e.g. the taps' own response :math:`H`, for an additive disc of radius
+    :math:`W_i / q_i` around measured data: :mod:`workbench.operators.frf_design`).
     Each cone row carries its grid index, so that a subset of the grid can be solved (:meth:`solve`).
     """
 
     def __init__(self, A: list[np.ndarray], E: np.ndarray, scale: np.ndarray, real: np.ndarray,
-                 W: np.ndarray | None, band: np.ndarray | None, bound: float | None) -> None:
+                 W: np.ndarray | None, band: np.ndarray | None, bound: float | None,
+                 weight: np.ndarray | None = None, slack_maps: list[list[np.ndarray]] | None = None) -> None:
         m, n_x = A[0].shape
         ny, n_taps = n_x // E.shape[1], E.shape[1]
         self.m, self.n_x, self.n_plants = m, n_x, len(A)
@@ -454,6 +473,7 @@ class _GridSOCP:
         self.cost = np.zeros(n)
         self.cost[0] = 1.0
         self.A, self.real, self.cones = A, real, []
+        self.slack_maps = [[Ap] for Ap in A] if slack_maps is None else slack_maps
 
         def on(block, cols: slice) -> sp.csr_matrix:
             out = sp.lil_matrix((block.shape[0], n))
@@ -463,12 +483,19 @@ class _GridSOCP:
         every, ones_t, taps = np.arange(m), on(np.ones((m, 1)), self.slices["t"]), self.slices["taps"]
         for p, Ap in enumerate(A):
             re, im = on(Ap.real, taps), on(Ap.imag, taps)
-            if W is None:  # ||1 - HG|| <= t
-                self._add(ones_t, 0.0, [(-re, 1.0, False), (-im, 0.0, True)], every)
-            else:  # ||HG|| <= s,  ||1 - HG|| <= t - W s
+            if weight is None:  # (1 - HG)
+                err = [(-re, 1.0, False), (-im, 0.0, True)]
+            else:  # q (1 - HG)
+                qd = sp.diags(weight)
+                err = [(-(qd @ re), weight, False), (-(qd @ im), 0.0, True)]
+            if W is None:  # ||q (1 - HG)|| <= t
+                self._add(ones_t, 0.0, err, every)
+            else:  # ||(B_1 x, B_2 x, ...)|| <= s,  ||q (1 - HG)|| <= t - W s
                 eye_s = on(sp.eye(m), slice(1 + n_x + p * m, 1 + n_x + (p + 1) * m))
-                self._add(eye_s, 0.0, [(re, 0.0, False), (im, 0.0, True)], every)
-                self._add(ones_t - sp.diags(W) @ eye_s, 0.0, [(-re, 1.0, False), (-im, 0.0, True)], every)
+                parts = [part for Bk in self.slack_maps[p]
+                         for part in ((on(Bk.real, taps), 0.0, False), (on(Bk.imag, taps), 0.0, True))]
+                self._add(eye_s, 0.0, parts, every)
+                self._add(ones_t - sp.diags(W) @ eye_s, 0.0, err, every)
         if band is not None:  # ||(h_1, ..., h_ny)(e^{jwT})|| <= bound
             parts = []
             for j in range(ny):
@@ -483,13 +510,14 @@ class _GridSOCP:
         _, sv, vt = np.linalg.svd(rows, full_matrices=False)
         self.Q = vt[: int(np.sum(sv > RANK_TOL * sv[0]))].T if sv.size and sv[0] > 0 else np.zeros((n_x, 0))
 
-    def _add(self, U, u0, parts: list[tuple[sp.csr_matrix, float, bool]], rows: np.ndarray) -> None:
+    def _add(self, U, u0, parts: list[tuple[sp.csr_matrix, float | np.ndarray, bool]], rows: np.ndarray) -> None:
         """Cones ``(U y + u0, [V y + v0 for V, v0, is_imag in parts])`` at grid indices ``rows``; at 0 and
         pi/T without the (zero) imaginary rows."""
         U, u0 = sp.csr_matrix(U), np.broadcast_to(np.asarray(u0, float), (rows.size,))
         for sel, keep_imag in ((~self.real[rows], True), (self.real[rows], False)):
             if sel.any():
-                kept = [(V[sel], b) for V, b, imag in parts if keep_imag or not imag]
+                kept = [(V[sel], np.broadcast_to(np.asarray(b, float), (rows.size,))[sel])
+                        for V, b, imag in parts if keep_imag or not imag]
                 self.cones.append(_cone(U[sel], u0[sel], [V for V, _ in kept], [b for _, b in kept], freq=rows[sel]))
 
     def solve(self, work: np.ndarray, solver: str, options: dict, owner: str):
@@ -508,9 +536,10 @@ class _GridSOCP:
         else:
             status, y, duals, seconds = self._solve_cvxpy(sub, embed, solver, options, owner)
         if self.n_s:
-            for p, Ap in enumerate(self.A):
+            x = y[self.slices["taps"]]
+            for p, maps in enumerate(self.slack_maps):
                 s_p = y[1 + self.n_x + p * self.m: 1 + self.n_x + (p + 1) * self.m]
-                s_p[~work] = np.abs(Ap[~work] @ y[self.slices["taps"]])
+                s_p[~work] = np.sqrt(sum(np.abs(Bk[~work] @ x) ** 2 for Bk in maps))
         return status, y, duals, seconds
 
     def _solve_clarabel(self, sub, embed, options: dict, owner: str):
