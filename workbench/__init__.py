@@ -8,6 +8,7 @@ Plants and trials
 Plant                 LTI plant in state space, continuous or sampled (``plants``)
 PlantZeros            per-output and invariant zeros
 as_plant              a Plant from a python-control StateSpace / TransferFunction (every entry point uses it)
+MeasuredFRF, load_frf  a plant known by measured FRF data (CSV/NPZ, with an uncertainty disc) (``frf``)
 ClosedLoop            a plant under feedback, learning at its input or its reference (``loops``)
 PID                   a PID controller with filtered derivative, continuous or Tustin-sampled
 lift                  one trial as ``y = G u + d`` -> LiftedSystem (``lifted``)
@@ -78,6 +79,7 @@ _LAZY = {
     "Verdict": "verdict", "MARGIN": "verdict", "InputGrowthWarning": "exceptions",
     # plants and trials
     "Plant": "plants", "PlantZeros": "plants", "as_plant": "plants",
+    "MeasuredFRF": "frf", "load_frf": "frf",
     "ClosedLoop": "loops", "PID": "loops",
     "LiftedSystem": "lifted", "lift": "lifted", "unvec": "lifted", "vec": "lifted",
     "NonlinearPlant": "nonlinear", "NonlinearTrial": "nonlinear",
@@ -129,6 +131,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         WorkbenchWarning,
     )
     from .filters import LearningFilter, QFilterSpec
+    from .frf import MeasuredFRF, load_frf
     from .lifted import LiftedSystem, lift, unvec, vec
     from .loops import PID, ClosedLoop
     from .nonlinear import NonlinearPlant, NonlinearTrial
@@ -162,6 +165,7 @@ __all__ = [
     "MARGIN", "Verdict", "InputGrowthWarning", "plots", "verdict",
     "NonlinearPlant", "NonlinearTrial",
     "ClosedLoop", "PID", "as_plant",
+    "MeasuredFRF", "load_frf",
     "Gradient", "ModelFree", "QFilterSpec", "q_floor",
     "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
     "PseudoInverseOperator", "all_operators", "register",
