@@ -34,6 +34,7 @@ Three families of criteria.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -42,22 +43,26 @@ import numpy as np
 from ._limits import check_dense, dense_bytes
 from ._validation import as_trial_signal, positive_float, positive_int, real_gain
 from .exceptions import (
+    ArgumentError,
     ArgumentTypeError,
     CapabilityError,
     ChoiceError,
     DimensionError,
     NonFiniteError,
+    OutOfRangeError,
     TimeDomainError,
     UnstableSystemError,
 )
 from .filters import LearningFilter
 from .filters import q_filter as build_q_filter
+from .frf import MeasuredFRF
 from .lifted import unvec, vec
 from .plants import Plant, as_plant
 from .verdict import MARGIN, classify
 
 __all__ = [
-    "CriterionResult", "KimBienConditions", "LiftedCriteria", "criterion_response", "kim_bien_conditions",
+    "CriterionResult", "KimBienConditions", "LiftedCriteria", "criterion_response", "frf_criterion_response",
+    "kim_bien_conditions",
     "learning_criterion", "lifted_criteria", "q_floor", "unstable_zero_bound",
 ]
 
@@ -84,6 +89,13 @@ class CriterionResult:
         ``"exact"`` (H-infinity norm) or ``"grid"``.
     q_filtered : bool
         The value is :math:`\sup |Q (1 - H G)|` (a robustness filter was given).
+    sampled_max, between_points_bound, lipschitz : float or None
+        Measured data only (``method="frf"``, :func:`learning_criterion` on a :class:`~workbench.frf.MeasuredFRF`):
+        the maximum over the measured points (disc term included), the bound over the whole band
+        :math:`[0, \pi/T]` under the stated smoothness (``value`` is this bound) and the Lipschitz constant used
+        (rad/s)\ :sup:`-1`; None for a model.
+    assumption : str
+        What the value rests on, in one sentence (measured data only; empty for a model).
     """
 
     value: float
@@ -92,6 +104,10 @@ class CriterionResult:
     form: str
     method: str
     q_filtered: bool = False
+    sampled_max: float | None = None
+    between_points_bound: float | None = None
+    lipschitz: float | None = None
+    assumption: str = ""
 
     def _repr_html_(self) -> str:
         """A small escaped HTML table of the result for notebooks (:func:`workbench.plots.html`)."""
@@ -429,8 +445,125 @@ def _criterion_grid(
     return best_val, best_w
 
 
+def _is_frf(obj: object) -> bool:
+    """A :class:`~workbench.frf.MeasuredFRF` or a python-control ``FrequencyResponseData`` (control not imported
+    for the check)."""
+    if isinstance(obj, MeasuredFRF):
+        return True
+    ct = sys.modules.get("control")
+    return ct is not None and isinstance(obj, ct.FrequencyResponseData)
+
+
+def _frf_pair(owner: str, G, H, q_filter) -> tuple[MeasuredFRF, list[LearningFilter], str, LearningFilter | None]:
+    """The data, the filter rows, the form and ``Q``, checked against each other as :func:`_check_pair` does for a
+    model (the plant's stability cannot be checked on data: it is an assumption)."""
+    frf = G if isinstance(G, MeasuredFRF) else MeasuredFRF.from_control(G)
+    rows = _as_rows(H)
+    for k, h in enumerate(rows):
+        if not abs(h.dt - frf.dt) <= 1e-12 * frf.dt:
+            raise TimeDomainError(f"{owner}: H row {k} has dt={h.dt}, the measured FRF dt={frf.dt}")
+        if h.channels != frf.ny:
+            raise DimensionError(f"{owner}: H row {k} must have {frf.ny} channel(s) (one per measured output);"
+                                 f" got {h.channels}")
+        if not h.is_stable():
+            raise UnstableSystemError(f"{owner}: the learning filter row {k} {h.name!r} is unstable; 1 - H G has no"
+                                      " finite H-infinity norm")
+    if len(rows) != frf.nu:
+        raise DimensionError(f"{owner}: H must have {frf.nu} row(s) (one per measured input); got {len(rows)}")
+    if frf.nu == 1:
+        form = "siso" if frf.ny == 1 else "simo"
+    elif frf.nu == frf.ny:
+        form = "mimo"
+    else:
+        raise DimensionError(f"{owner}: measured data with {frf.nu} inputs and {frf.ny} outputs are neither"
+                             " single-input nor square")
+    Q = None if q_filter is None else build_q_filter(q_filter, frf.dt)
+    return frf, rows, form, Q
+
+
+def frf_criterion_response(G, H, q_filter=None) -> tuple[np.ndarray, np.ndarray]:
+    r"""The criterion's function at the measured points of ``G`` (a :class:`~workbench.frf.MeasuredFRF` or a
+    python-control ``FrequencyResponseData``): ``(nominal, worst)``.
+
+    ``nominal`` is :math:`|Q_k|\,|1 - H_k G_k|` (SISO, SIMO), :math:`\bar\sigma(I - G_k H_k)` (square MIMO) or
+    with ``Q`` :math:`|Q_k|\,\bar\sigma(I - H_k G_k)` (the input map), as :func:`criterion_response`.
+    ``worst`` adds the disc: over every :math:`G` with :math:`\bar\sigma(G - G_k) \le r_k`,
+
+    .. math:: \bar\sigma(I - H G) \le \bar\sigma(I - H G_k) + \|H_k\|\, r_k
+
+    (the triangle inequality and :math:`\|H \Delta\| \le \|H\| \|\Delta\|`). With one input it is attained:
+    :math:`\Delta = -r_k\, e^{j\varphi} H_k^* / \|H_k\|`, :math:`\varphi` the phase of :math:`1 - H_k G_k`, so
+    the value is the exact worst case over the disc; for square MIMO it is an upper bound. Without a radius
+    ``worst`` equals ``nominal``.
+    """
+    frf, rows, form, Q = _frf_pair("frf_criterion_response", G, H, q_filter)
+    w = frf.omega
+    Gm = frf.response  # (nw, ny, nu)
+    Hm = np.concatenate([h.frequency_response(w) for h in rows], axis=1)  # (nw, nu, ny)
+    if form in ("siso", "simo"):
+        nominal = np.abs(1.0 - (Hm @ Gm)[:, 0, 0])
+    elif Q is None:
+        nominal = np.linalg.svd(np.eye(frf.ny)[None] - Gm @ Hm, compute_uv=False)[:, 0]
+    else:
+        nominal = np.linalg.svd(np.eye(frf.nu)[None] - Hm @ Gm, compute_uv=False)[:, 0]
+    worst = nominal.copy()
+    if frf.radius is not None:
+        worst = worst + np.linalg.svd(Hm, compute_uv=False)[:, 0] * frf.radius
+    if Q is not None:
+        q = np.abs(Q.frequency_response(w)[:, 0, 0])
+        nominal, worst = nominal * q, worst * q
+    return nominal, worst
+
+
+def _learning_criterion_frf(G, H, method: str, q_filter, safety: float, lipschitz: float | None) -> CriterionResult:
+    r""":func:`learning_criterion` on measured data: the worst case over the discs at the points, and a bound
+    between them (see the docstring there)."""
+    owner = "learning_criterion"
+    if method not in ("exact", "frf"):
+        raise ChoiceError(f"{owner}: on measured data the method is 'frf' (the default 'exact' is taken for it);"
+                          f" got {method!r} (no grid can be chosen: the data fix the points)")
+    frf, _, form, Q = _frf_pair(owner, G, H, q_filter)
+    safety = positive_float(owner, "safety", safety)
+    if safety < 1.0:
+        raise OutOfRangeError(f"{owner}: safety must be >= 1 (a Lipschitz constant below the data's own slope"
+                              f" contradicts them); got {safety:g}")
+    _, f = frf_criterion_response(frf, H, q_filter)
+    w = frf.omega
+    dw = np.diff(w)
+    slope = float(np.max(np.abs(np.diff(f)) / dw)) if frf.nw > 1 else 0.0
+    if lipschitz is None:
+        if frf.nw < 2:
+            raise ArgumentError(f"{owner}: one measured frequency gives no slope to estimate the Lipschitz constant"
+                                " from; pass lipschitz= (the assumed constant)")
+        L, how = safety * slope, f"{safety:g} x the largest slope between neighbouring measured points"
+    else:
+        L = float(lipschitz)
+        if not np.isfinite(L) or L < slope:
+            raise OutOfRangeError(f"{owner}: lipschitz must be finite and at least the data's largest slope"
+                                  f" {slope:.6g} (else the data contradict it); got {lipschitz!r}")
+        how = "given"
+    # a function with Lipschitz constant L through f_k and f_(k+1) stays below min(f_k + L x, f_(k+1) + L (dw - x)),
+    # whose peak is (f_k + f_(k+1))/2 + L dw/2; beyond the end points only one value is known: f_0 + L w_0 and
+    # f_last + L (pi/T - w_last)
+    parts = [f, [f[0] + L * w[0], f[-1] + L * (frf.nyquist - w[-1])]]
+    if frf.nw > 1:
+        parts.append(0.5 * (f[:-1] + f[1:]) + 0.5 * L * dw)
+    bound = float(max(np.max(p) for p in parts))
+    k = int(np.argmax(f))
+    disc = "within the measured disc of radius r at each point" if frf.radius is not None else \
+        "equal to the data at each point (no radius given)"
+    what = "|Q(1 - HG)|" if Q is not None else ("|1 - HG|" if form != "mimo" else "sigma_max(I - GH)")
+    assumption = (f"the plant is stable, its response is {disc}, and the worst case of {what} over the discs is"
+                  f" Lipschitz in omega on [0, pi/T] with constant L = {L:.6g} s/rad ({how}), also below the first"
+                  " and above the last measured frequency")
+    return CriterionResult(value=bound, frequency=float(w[k]), satisfied=_below(bound), form=form, method="frf",
+                           q_filtered=Q is not None, sampled_max=float(f[k]), between_points_bound=bound,
+                           lipschitz=L, assumption=assumption)
+
+
 def learning_criterion(
-    plant: Plant, H, method: str = "exact", n_grid: int = 8192, q_filter=None
+    plant: Plant, H, method: str = "exact", n_grid: int = 8192, q_filter=None, *, safety: float = 2.0,
+    lipschitz: float | None = None,
 ) -> CriterionResult:
     r"""Suzuki et al.'s learning stability criterion, eq. (15) (eq. (9) for square MIMO).
 
@@ -441,8 +574,9 @@ def learning_criterion(
 
     Parameters
     ----------
-    plant : Plant
-        A stable sampled plant with one input (one or two outputs) or a square MIMO plant.
+    plant : Plant, MeasuredFRF or control.FrequencyResponseData
+        A stable sampled plant with one input (one or two outputs) or a square MIMO plant; or measured
+        data of one (see Notes).
     H : LearningFilter or list of LearningFilter
         The learning operator, one row per plant input, one channel per plant output. It may be
         non-causal (``lead > 0``): the exact method uses the causal :math:`z^{-\ell}(1 - HG)`,
@@ -457,13 +591,39 @@ def learning_criterion(
         The exact method multiplies the causal system by :math:`z^{-\ell_Q} Q` (by :math:`F^2` for a
         zero-phase :math:`Q = F(z) F(1/z)`: the same magnitude on the unit circle). Square MIMO with ``Q``:
         :math:`|Q|\,\bar\sigma(I - H G)`, the input map.
+    safety : float, keyword
+        Measured data: the factor ``>= 1`` on the data's largest slope (default 2, an assumption).
+    lipschitz : float, keyword, optional
+        Measured data: the assumed Lipschitz constant (s/rad), at least the data's largest slope.
 
     Raises
     ------
     UnstableSystemError
         If the plant or ``H`` is unstable: then :math:`1 - HG` has no finite norm and the
         Parseval argument behind the criterion fails.
+
+    Notes
+    -----
+    **Measured data.** ``plant`` may be a :class:`~workbench.frf.MeasuredFRF` or a python-control
+    ``FrequencyResponseData`` (its ``dt`` must be a sampling period; no radius). The criterion is then evaluated
+    at the measured points :math:`\omega_k`, over the uncertainty disc of each (:func:`frf_criterion_response`):
+    :math:`f_k = |Q_k| (|1 - H_k G_k| + |H_k| r_k)`, the exact worst case for one input. Between the points it is
+    bounded under a stated assumption: the worst case :math:`f` is Lipschitz in :math:`\omega` with constant
+    :math:`L` = ``safety`` times the largest slope :math:`|f_{k+1} - f_k| / (\omega_{k+1} - \omega_k)` of the data
+    (or ``lipschitz``, given). A function with constant :math:`L` through :math:`f_k` and :math:`f_{k+1}` stays
+    below :math:`(f_k + f_{k+1})/2 + L (\omega_{k+1} - \omega_k)/2` on the interval; below :math:`\omega_0` it
+    stays below :math:`f_0 + L \omega_0`, above the last point below :math:`f_{n-1} + L (\pi/T - \omega_{n-1})`
+    (the band is covered, not left out: a sparse grid gives an honest large bound). The result has
+    ``method="frf"``, ``value = between_points_bound`` (the largest of these), ``sampled_max`` (the largest
+    :math:`f_k`), ``frequency`` (where that is), ``lipschitz`` and ``assumption``. ``method`` must be
+    ``"frf"`` or the default; ``n_grid`` does not apply. The stability of the measured plant cannot be checked
+    on data: it is part of the assumption.
     """
+    if _is_frf(plant):
+        return _learning_criterion_frf(plant, H, method, q_filter, safety, lipschitz)
+    if lipschitz is not None or safety != 2.0:
+        raise ArgumentError("learning_criterion: safety and lipschitz apply to measured data (a MeasuredFRF or a"
+                            f" FrequencyResponseData); the plant is a model ({type(plant).__name__})")
     plant = as_plant(plant, owner="learning_criterion")
     rows = _as_rows(H)
     form = _check_pair(plant, rows)
