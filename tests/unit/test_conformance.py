@@ -100,6 +100,8 @@ CASES: dict[str, dict[str, Any]] = {
     "PseudoInverseOperator": {"params": {}, "trial": "simo"},
     "GaussNewtonILC": {"params": {"Q": 1.0, "R": 1e-4}, "trial": "nonlinear"},
     "ModelFree": {"params": {"step": 0.1}},
+    # fixed-array bases: they read no reference, so the suite can design it without one (named bases need it)
+    "BasisFunctionILC": {"params": {"bases": [np.linspace(0.0, 1.0, N), np.sin(np.linspace(0.0, 3.0, N))], "R": 1e-3}},
 }
 
 KINDS = [kind for kind, _ in registry.all_operators()]

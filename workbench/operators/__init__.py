@@ -14,6 +14,7 @@ from .._lazy import attach as _attach
 _LAZY = {
     "Arimoto": "arimoto", "DType": "arimoto", "PDType": "arimoto", "PType": "arimoto",
     "LearningOperator": "base", "OperatorTags": "base",
+    "BasisFunctionILC": "basis",
     "BezoutOperator": "bezout", "OptimalBezoutOperator": "bezout", "PseudoInverseOperator": "bezout",
     "PositionVelocityDesign": "bezout", "bezout_operator": "bezout", "optimal_bezout_operator": "bezout",
     "pseudo_inverse_operator": "bezout",
@@ -34,6 +35,7 @@ __getattr__, __dir__ = _attach(__name__, _LAZY)
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .arimoto import Arimoto, DType, PDType, PType
     from .base import LearningOperator, OperatorTags
+    from .basis import BasisFunctionILC
     from .bezout import (
         BezoutOperator,
         OptimalBezoutOperator,
@@ -60,4 +62,5 @@ __all__ = [
     "PositionInverse", "PseudoInverseOperator", "all_operators", "create", "operator_class", "parameters",
     "position_inverse_filter", "register",
     "Gradient", "ModelFree", "adjoint_experiment",
+    "BasisFunctionILC",
 ]
