@@ -24,6 +24,7 @@ NormOptimal           norm-optimal ILC: a convex programme per trial (cvxpy + cl
                       rate, output and linear constraints; closed form or banded solve without them
 ModelInverse          the lifted model inverse, regularised / constrained as a least-squares programme
 OptimalFilter         an FIR learning filter minimising Suzuki's criterion (an SOCP over a frequency grid)
+PointToPoint          point-to-point ILC: chosen samples/windows reach targets, least input energy, bounds
 BasisFunctionILC      feedforward Psi(r) theta from basis functions of the reference; extrapolates to a new task
 Gradient, ModelFree   gradient ILC u + step G^T e: G^T e from the model, or measured on the plant
 QFilterSpec           a robustness filter {cutoff, order, zero_phase}: every law's q_filter, u = Q(u + du)
@@ -90,6 +91,7 @@ _LAZY = {
     "Arimoto": "operators", "DType": "operators", "KimBien": "operators", "LearningOperator": "operators",
     "ModelInverse": "operators", "NormOptimal": "operators", "OptimalFilter": "operators",
     "PDType": "operators", "PType": "operators",
+    "PointToPoint": "operators",
     "BasisFunctionILC": "operators",
     "BezoutOperator": "operators", "FilterOperator": "operators", "OperatorTags": "operators",
     "OptimalBezoutOperator": "operators", "PositionInverse": "operators", "PseudoInverseOperator": "operators",
@@ -153,6 +155,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         OptimalBezoutOperator,
         OptimalFilter,
         PDType,
+        PointToPoint,
         PositionInverse,
         PseudoInverseOperator,
         PType,
@@ -172,6 +175,7 @@ __all__ = [
     "Gradient", "ModelFree", "QFilterSpec", "q_floor",
     "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
     "PseudoInverseOperator", "all_operators", "register",
+    "PointToPoint",
     "BasisFunctionILC",
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputBounds", "KKTCertificate", "KimBien", "LearningDivergenceWarning", "LearningFilter",

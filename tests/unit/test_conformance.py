@@ -102,6 +102,7 @@ CASES: dict[str, dict[str, Any]] = {
     "ModelFree": {"params": {"step": 0.1}},
     # fixed-array bases: they read no reference, so the suite can design it without one (named bases need it)
     "BasisFunctionILC": {"params": {"bases": [np.linspace(0.0, 1.0, N), np.sin(np.linspace(0.0, 3.0, N))], "R": 1e-3}},
+    "PointToPoint": {"params": {"points": [0.1, 0.2], "windows": [(0.25, 0.28)]}},
 }
 
 KINDS = [kind for kind, _ in registry.all_operators()]

@@ -25,6 +25,7 @@ _LAZY = {
     "ModelInverse": "inverse", "StableInverseLaw": "inverse",
     "NormOptimal": "norm_optimal",
     "OptimalFilter": "optimal_filter",
+    "PointToPoint": "point_to_point",
     "PositionInverse": "position", "position_inverse_filter": "position",
     "all_operators": "registry", "create": "registry", "operator_class": "registry", "parameters": "registry",
     "register": "registry",
@@ -52,6 +53,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .inverse import ModelInverse, StableInverseLaw
     from .norm_optimal import NormOptimal
     from .optimal_filter import OptimalFilter
+    from .point_to_point import PointToPoint
     from .position import PositionInverse, position_inverse_filter
     from .registry import all_operators, create, operator_class, parameters, register
 
@@ -63,4 +65,5 @@ __all__ = [
     "position_inverse_filter", "register",
     "Gradient", "ModelFree", "adjoint_experiment",
     "BasisFunctionILC",
+    "PointToPoint",
 ]
