@@ -1,0 +1,256 @@
+"""Point-to-point ILC (``workbench.PointToPoint``) against references that share nothing with its code.
+
+* The lifted model is rebuilt here from scipy's impulse response (``scipy.signal.dimpulse``), not from
+  ``workbench.lifted``; the selected rows are indexed by hand from the times.
+* The unbounded minimum-energy optimum is the minimum-norm solution of ``G_P u = b`` by numpy's ``lstsq``
+  (SVD), and the general equality-constrained optimum is the full KKT matrix solved by ``numpy.linalg.solve``.
+* With input bounds, PIQP against cvxpy + clarabel (two interior-point solvers, separate code), and both
+  against scipy's SLSQP on the dense programme; KKT certificates computed by our own arithmetic.
+* Convergence on a plant that differs from the model: the target error after ``k`` trials against the
+  closed-form recursion ``eps_{k+1} = (I - beta G'_P G_P^+) eps_k`` built from the two plants' impulse
+  responses (a pure gain error gives the factor ``|1 - beta gamma|``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.optimize as so
+import scipy.signal as sig
+
+from workbench import Plant, PointToPoint, lift, run_trials
+from workbench.exceptions import (
+    ArgumentError,
+    ArgumentTypeError,
+    CapabilityError,
+    ChoiceError,
+    DimensionError,
+    InfeasibleError,
+    OutOfRangeError,
+)
+
+DT = 0.01
+N = 60
+NUM, DEN = [0.5, -0.15], np.polymul([1.0, -0.8], [1.0, -0.5])  # stable, minimum phase, relative degree 1
+MODEL = Plant.from_tf(NUM, DEN, DT, name="p2p model")
+POINTS, WINDOWS = [0.2, 0.4], [(0.5, 0.55)]
+TARGETS = [1.0, -0.5, 0.3]
+
+
+def toeplitz(num, den) -> np.ndarray:
+    """The lifted G of the paired grid (y(i + 1) against u(l), relative degree 1) from scipy's impulse response."""
+    _, (h,) = sig.dimpulse((num, den, DT), n=N + 1)
+    h = h.ravel()
+    G = np.zeros((N, N))
+    for i in range(N):
+        G[i, : i + 1] = h[i + 1 - np.arange(i + 1)]
+    return G
+
+
+def selected_rows() -> tuple[np.ndarray, np.ndarray]:
+    """Rows of the targets (output sample i sits at (i + 1) DT) and the target of each, by hand."""
+    rows, vals = [round(t / DT) - 1 for t in POINTS], list(TARGETS[: len(POINTS)])
+    for (a, b), v in zip(WINDOWS, TARGETS[len(POINTS):], strict=True):
+        idx = list(range(round(a / DT) - 1, round(b / DT)))
+        rows += idx
+        vals += [v] * len(idx)
+    return np.array(rows), np.array(vals)
+
+
+G_REF = toeplitz(NUM, DEN)
+ROWS, VALS = selected_rows()
+
+
+def law(**kw) -> PointToPoint:
+    return PointToPoint(points=POINTS, windows=WINDOWS, targets=TARGETS, **kw)
+
+
+def test_rows_and_targets_are_the_chosen_samples():
+    op = law().design(lift(MODEL, N), np.zeros((N, 1)))
+    np.testing.assert_array_equal(op.samples_, ROWS)
+    np.testing.assert_array_equal(op.targets_.ravel(), VALS)
+    np.testing.assert_allclose(lift(MODEL, N).G, G_REF, rtol=0, atol=1e-12)  # the reference model is the model
+
+
+@pytest.mark.parametrize("solver,formulation", [("auto", "sparse"), ("auto", "dense"), ("PIQP", "sparse"),
+                                                ("CLARABEL", "sparse"), ("CLARABEL", "dense")])
+def test_minimum_energy_is_the_minimum_norm_solution(solver, formulation):
+    """From rest with a zero reference: u_1 = argmin ||u||^2 s.t. G_P u = targets = G_P^+ targets (lstsq)."""
+    ref = np.zeros((N, 1))
+    op = law(solver=solver, formulation=formulation).design(lift(MODEL, N), ref)
+    u0 = np.zeros((N, 1))
+    u1 = op.update(u0, ref - lift(MODEL, N).response(u0))
+    want = np.linalg.lstsq(G_REF[ROWS], VALS, rcond=None)[0]  # SVD: the minimum-norm solution
+    tol = 1e-10 if solver == "auto" else 1e-6  # the KKT solve is exact; interior points stop at ~1e-9
+    np.testing.assert_allclose(u1.ravel(), want, rtol=0, atol=tol * np.abs(want).max())
+    assert op.objective_ == pytest.approx(want @ want, rel=1e2 * tol)
+    assert op.certificate_.max_residual < (1e-12 if solver == "auto" else 1e-7)
+    assert op.backend_ == {"auto": "kkt", "PIQP": "PIQP", "CLARABEL": "cvxpy/CLARABEL"}[solver]
+    np.testing.assert_allclose((G_REF @ u1.ravel())[ROWS], VALS, rtol=0, atol=1e2 * tol)  # the targets, on G_REF
+
+
+@pytest.mark.parametrize("solver", ["auto", "PIQP", "CLARABEL"])
+def test_general_energy_step_against_the_full_kkt_matrix(solver):
+    """min ||u||^2 + r ||u - u_k||^2 s.t. G_P (u - u_k) = beta eps_k from arbitrary (u_k, e_k): the KKT matrix
+    [[2 (1 + r) I, G_P^T], [G_P, 0]] solved densely."""
+    rng = np.random.default_rng(4)
+    uk, ek = rng.standard_normal((N, 1)), rng.standard_normal((N, 1))
+    r, beta = 0.3, 0.7
+    op = PointToPoint(points=POINTS, windows=WINDOWS, R=r, gain=beta, solver=solver).design(lift(MODEL, N))
+    got = op.update(uk, ek).ravel()
+    GP, m = G_REF[ROWS], ROWS.size
+    K = np.block([[2 * (1 + r) * np.eye(N), GP.T], [GP, np.zeros((m, m))]])
+    sol = np.linalg.solve(K, np.concatenate([2 * r * uk.ravel(), GP @ uk.ravel() + beta * ek.ravel()[ROWS]]))
+    want = sol[:N]
+    tol = 1e-10 if solver == "auto" else 1e-6
+    np.testing.assert_allclose(got, want, rtol=0, atol=tol * np.abs(want).max())
+    np.testing.assert_allclose(op.predicted_target_error_.ravel(), (1 - beta) * ek.ravel()[ROWS], rtol=0,
+                               atol=1e2 * tol)
+
+
+def test_bounded_programme_piqp_clarabel_and_slsqp_agree():
+    """With |u| <= 0.35 binding, PIQP and clarabel reach the same optimum (objective to 1e-7 relative), each
+    certified by our KKT check, and SLSQP on the dense programme confirms it."""
+    ref = np.zeros((N, 1))
+    bound = 0.35
+    u0 = np.zeros((N, 1))
+    free = np.linalg.lstsq(G_REF[ROWS], VALS, rcond=None)[0]
+    assert np.abs(free).max() > 1.2 * bound  # the bound does bind
+    out = {}
+    for solver in ("PIQP", "CLARABEL"):
+        op = law(bounds=(-bound, bound), solver=solver).design(lift(MODEL, N), ref)
+        u1 = op.update(u0, ref).ravel()
+        cert = op.certificate_
+        assert cert.max_residual < 1e-6 and cert.active["input bounds"] > 0
+        assert np.abs(u1).max() <= bound * (1 + 1e-7)
+        np.testing.assert_allclose((G_REF @ u1)[ROWS], VALS, rtol=0, atol=1e-6)
+        out[solver] = (op.objective_, u1)
+    assert out["PIQP"][0] == pytest.approx(out["CLARABEL"][0], rel=1e-7)
+    np.testing.assert_allclose(out["PIQP"][1], out["CLARABEL"][1], rtol=0, atol=1e-5)
+    GP = G_REF[ROWS]
+    res = so.minimize(lambda u: u @ u, np.clip(free, -bound, bound), jac=lambda u: 2 * u, method="SLSQP",
+                      bounds=[(-bound, bound)] * N, constraints=[{"type": "eq", "fun": lambda u: GP @ u - VALS,
+                                                                  "jac": lambda u: GP}],
+                      options={"ftol": 1e-14, "maxiter": 500})
+    assert res.success
+    assert out["PIQP"][0] == pytest.approx(res.fun, rel=1e-6)
+    assert out["PIQP"][0] > (free @ free) * (1 + 1e-3)  # the bound costs energy
+
+
+@pytest.mark.parametrize("gamma,beta", [(1.3, 1.0), (0.6, 0.8)])
+def test_gain_error_contracts_by_one_minus_beta_gamma(gamma, beta):
+    """Designed on G, run on gamma G: the target error is multiplied by (1 - beta gamma) every trial."""
+    true = Plant.from_tf(list(gamma * np.asarray(NUM)), DEN, DT, name="true")
+    ref = np.zeros((N, 1))
+    op = law(gain=beta).design(lift(MODEL, N), ref)
+    h = run_trials(lift(true, N), op, ref, n_trials=8)
+    eps = np.array([VALS - h.y[k][ROWS, 0] for k in range(8)])
+    factor = 1.0 - beta * gamma
+    for k in range(1, 8):
+        np.testing.assert_allclose(eps[k], factor ** k * eps[0], rtol=0, atol=1e-9 * np.abs(eps[0]).max())
+    assert abs(factor) < 1 and np.abs(eps[-1]).max() < np.abs(eps[0]).max()  # converges, as the factor says
+
+
+def test_dynamics_error_follows_the_closed_form_recursion():
+    """A true plant with other poles: eps_{k+1} = (I - beta G'_P G_P^+) eps_k (u_0 = 0 keeps u in the row space
+    of G_P), with both G from scipy; the spectral radius below 1 says it converges."""
+    num_t, den_t = [0.45, -0.1], np.polymul([1.0, -0.85], [1.0, -0.4])
+    true = Plant.from_tf(num_t, den_t, DT, name="true")
+    Gt = toeplitz(num_t, den_t)
+    beta = 0.9
+    ref = np.zeros((N, 1))
+    op = law(gain=beta).design(lift(MODEL, N), ref)
+    h = run_trials(lift(true, N), op, ref, n_trials=10)
+    GP, GPt = G_REF[ROWS], Gt[ROWS]
+    M = np.eye(ROWS.size) - beta * GPt @ np.linalg.pinv(GP)
+    rho = max(abs(np.linalg.eigvals(M)))
+    assert rho < 1
+    eps = VALS - h.y[0][ROWS, 0]
+    for k in range(1, 10):
+        eps = M @ eps
+        np.testing.assert_allclose(VALS - h.y[k][ROWS, 0], eps, rtol=0, atol=1e-9)
+    assert np.abs(VALS - h.y[-1][ROWS, 0]).max() < 10 * rho ** 9 * np.abs(VALS).max()
+
+
+def test_norm_optimal_point_to_point_is_its_closed_form():
+    """criterion='norm_optimal' (Freeman et al.): u + (G^T Q_P G + R)^{-1} G^T Q_P eps, Q_P = Q on the targets;
+    on gamma G the target error follows (I - gamma G_P (G^T Q_P G + R)^{-1} G_P^T Q) eps."""
+    q, r, gamma = 2.0, 1e-3, 1.4
+    op = PointToPoint(points=POINTS, windows=WINDOWS, criterion="norm_optimal", Q=q, R=r).design(lift(MODEL, N))
+    assert op.tags().linear and not op.tags().constrained
+    QP = np.zeros((N, N))
+    QP[ROWS, ROWS] = q
+    L = np.linalg.solve(G_REF.T @ QP @ G_REF + r * np.eye(N), G_REF.T @ QP)
+    np.testing.assert_allclose(op.lifted_matrices()[0], L, rtol=0, atol=1e-9 * np.abs(L).max())
+    rng = np.random.default_rng(2)
+    u, e = rng.standard_normal((N, 1)), rng.standard_normal((N, 1))
+    np.testing.assert_allclose(op.update(u, e).ravel(), (u + L @ e).ravel(), rtol=0, atol=1e-9)
+    true = Plant.from_tf(list(gamma * np.asarray(NUM)), DEN, DT)
+    ref = np.zeros((N, 1))
+    ref[ROWS, 0] = VALS
+    h = run_trials(lift(true, N), op, ref, n_trials=6)
+    M = np.eye(ROWS.size) - gamma * G_REF[ROWS] @ L[:, ROWS]
+    eps = h.e[0][ROWS, 0]
+    for k in range(1, 6):
+        eps = M @ eps
+        np.testing.assert_allclose(h.e[k][ROWS, 0], eps, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("solver", ["auto", "CLARABEL"])
+def test_targets_out_of_reach_of_the_bounds_are_infeasible(solver):
+    op = law(bounds=(-0.05, 0.05), solver=solver).design(lift(MODEL, N), np.zeros((N, 1)))
+    with pytest.raises(InfeasibleError, match="input bounds and target points"):
+        op.update(np.zeros((N, 1)), np.zeros((N, 1)))
+
+
+def test_targets_from_the_reference_need_no_reference_at_design():
+    """targets=None: the target error is the trial's error at the samples (the reference's values)."""
+    rng = np.random.default_rng(7)
+    ref = rng.standard_normal((N, 1))
+    op = PointToPoint(points=POINTS, windows=WINDOWS).design(lift(MODEL, N))
+    assert not op.tags().requires_reference and op.targets_ is None
+    u1 = op.update(np.zeros((N, 1)), ref)
+    np.testing.assert_allclose((G_REF @ u1.ravel())[ROWS], ref.ravel()[ROWS], rtol=0, atol=1e-10)
+    with_ref = PointToPoint(points=POINTS, windows=WINDOWS).design(lift(MODEL, N), ref)
+    np.testing.assert_array_equal(with_ref.targets_.ravel(), ref.ravel()[ROWS])
+
+
+def test_bad_points_windows_and_targets_are_named():
+    tr = lift(MODEL, N)
+    ref = np.zeros((N, 1))
+    with pytest.raises(OutOfRangeError, match=r"points\[1\].*not on an output sample"):
+        PointToPoint(points=[0.2, 0.2049]).design(tr)
+    with pytest.raises(OutOfRangeError, match=r"points\[0\].*outside the trial"):
+        PointToPoint(points=[0.0]).design(tr)  # the first output sample is at r T = 0.01 s
+    with pytest.raises(OutOfRangeError, match=r"windows\[0\].*no output sample"):
+        PointToPoint(windows=[(0.2001, 0.2002)]).design(tr)
+    with pytest.raises(ArgumentError, match=r"points\[0\] and windows\[0\]"):
+        PointToPoint(points=[0.5], windows=[(0.45, 0.55)]).design(tr)
+    with pytest.raises(ArgumentError, match="points and/or windows"):
+        PointToPoint().design(tr)
+    with pytest.raises(OutOfRangeError, match=r"windows\[0\] starts after"):
+        PointToPoint(windows=[(0.5, 0.4)])
+    with pytest.raises(DimensionError, match=r"windows\[0\]"):
+        PointToPoint(windows=[(0.5, 0.4, 0.3)])
+    with pytest.raises(DimensionError, match="targets.*3 in all"):
+        law().set_params(targets=[1.0, 2.0])
+    with pytest.raises(DimensionError, match="targets rows must have 1"):
+        PointToPoint(points=[0.2], targets=[[1.0, 2.0]]).design(tr, ref)
+    with pytest.raises(ArgumentError, match="needs the reference"):
+        law().design(tr)
+    with pytest.raises(ArgumentTypeError, match="points"):
+        PointToPoint(points=0.2)
+    with pytest.raises(ChoiceError, match="criterion"):
+        law(criterion="fastest")
+    with pytest.raises(OutOfRangeError, match="gain"):
+        law(gain=2.0)
+    with pytest.raises(ArgumentError, match="Q weighs"):
+        law(Q=1.0)
+    with pytest.raises(ArgumentError, match="gain is the energy law's"):
+        law(criterion="norm_optimal", gain=0.5)
+    with pytest.raises(ArgumentError, match="q_filter with bounds"):
+        law(bounds=(-1, 1), q_filter={"cutoff": 5.0, "order": 2})
+    with pytest.raises(ChoiceError, match="RICCATI_IPM"):
+        law(bounds=(-1, 1), solver="RICCATI_IPM").design(tr, ref)
+    with pytest.raises(CapabilityError, match="not linear"):
+        law().design(tr, ref).lifted_matrices()
