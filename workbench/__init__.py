@@ -24,6 +24,8 @@ NormOptimal           norm-optimal ILC: a convex programme per trial (cvxpy + cl
                       rate, output and linear constraints; closed form or banded solve without them
 ModelInverse          the lifted model inverse, regularised / constrained as a least-squares programme
 OptimalFilter         an FIR learning filter minimising Suzuki's criterion (an SOCP over a frequency grid)
+FRFFilter, optimal_frf_filter
+                      L (and a zero-phase Q) from measured FRF data alone, robust over its discs
 PointToPoint          point-to-point ILC: chosen samples/windows reach targets, least input energy, bounds
 BasisFunctionILC      feedforward Psi(r) theta from basis functions of the reference; extrapolates to a new task
 Gradient, ModelFree   gradient ILC u + step G^T e: G^T e from the model, or measured on the plant
@@ -92,6 +94,7 @@ _LAZY = {
     "ModelInverse": "operators", "NormOptimal": "operators", "OptimalFilter": "operators",
     "PDType": "operators", "PType": "operators",
     "PointToPoint": "operators",
+    "FRFFilter": "operators", "optimal_frf_filter": "operators",
     "BasisFunctionILC": "operators",
     "BezoutOperator": "operators", "FilterOperator": "operators", "OperatorTags": "operators",
     "OptimalBezoutOperator": "operators", "PositionInverse": "operators", "PseudoInverseOperator": "operators",
@@ -145,6 +148,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         BezoutOperator,
         DType,
         FilterOperator,
+        FRFFilter,
         Gradient,
         KimBien,
         LearningOperator,
@@ -160,6 +164,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         PseudoInverseOperator,
         PType,
         all_operators,
+        optimal_frf_filter,
         register,
     )
     from .plants import Plant, PlantZeros, as_plant
@@ -177,6 +182,7 @@ __all__ = [
     "PseudoInverseOperator", "all_operators", "register",
     "PointToPoint",
     "BasisFunctionILC",
+    "FRFFilter", "optimal_frf_filter",
     "Arimoto", "Bounds", "DType", "DimensionError", "History", "ImproperError", "InaccurateSolutionWarning", "InfeasibleError",
     "InputBounds", "KKTCertificate", "KimBien", "LearningDivergenceWarning", "LearningFilter",
     "LearningOperator", "LiftedSystem", "ModelInverse", "NonFiniteError", "NormOptimal", "OptimalFilter", "NotDesignedError",

@@ -93,6 +93,7 @@ CASES: dict[str, dict[str, Any]] = {
     "ModelInverse": {"params": {"rho": 0.0, "gain": 0.8}},
     "StableInverseLaw": {"params": {"gain": 0.9}},
     "OptimalFilter": {"params": {"n_causal": 3, "n_noncausal": 2, "n_grid": 64}},
+    "FRFFilter": {"params": {"n_causal": 3, "n_noncausal": 2, "n_grid": 64}},
     "Filter": {"params": {"num": [0.5, 0.2, -0.1], "den": [1.0, -0.2], "name": "lead-2 filter"}},
     "PositionInverse": {"params": {}},
     "BezoutOperator": {"params": {"a_zeros": [0.3, 0.2]}, "trial": "simo"},

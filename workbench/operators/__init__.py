@@ -25,6 +25,7 @@ _LAZY = {
     "ModelInverse": "inverse", "StableInverseLaw": "inverse",
     "NormOptimal": "norm_optimal",
     "OptimalFilter": "optimal_filter",
+    "FRFFilter": "frf_design", "optimal_frf_filter": "frf_design",
     "PointToPoint": "point_to_point",
     "PositionInverse": "position", "position_inverse_filter": "position",
     "all_operators": "registry", "create": "registry", "operator_class": "registry", "parameters": "registry",
@@ -47,6 +48,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         pseudo_inverse_operator,
     )
     from .filter import FilterOperator
+    from .frf_design import FRFFilter, optimal_frf_filter
     from .gauss_newton import GaussNewtonILC, NonlinearTrial
     from .gradient import Gradient, ModelFree, adjoint_experiment
     from .higher_order import KimBien
@@ -66,4 +68,5 @@ __all__ = [
     "Gradient", "ModelFree", "adjoint_experiment",
     "BasisFunctionILC",
     "PointToPoint",
+    "FRFFilter", "optimal_frf_filter",
 ]

@@ -254,6 +254,39 @@ def _check_pair(owner: str, name: str, value: object, nyquist: float) -> tuple[f
     return w, _nonneg_float(owner, f"{name}[1] (level)", value[1])
 
 
+def _check_q_options(owner: str, q_taps, q_filter, band, band_tol, stop, n_iter, tol, exchange,
+                     nyquist: float = np.inf) -> tuple[int, float | None, float, tuple[float, float] | None, int, float]:
+    """Validate the options of the Q design (``nyquist``: the data's, once known); returns them normalised."""
+    K = _nonneg_int(owner, "q_taps", q_taps)
+    n_iter = _nonneg_int(owner, "n_iter", n_iter)
+    if n_iter < 1:
+        raise OutOfRangeError(f"{owner}: n_iter must be >= 1; got {n_iter}")
+    tol = _nonneg_float(owner, "tol", tol)
+    band_tol = _nonneg_float(owner, "band_tol", band_tol)
+    if band_tol >= 1.0:
+        raise OutOfRangeError(f"{owner}: band_tol must be in [0, 1) (|Q - 1| <= band_tol keeps Q away from 0);"
+                              f" got {band_tol}")
+    if not isinstance(exchange, (bool, np.bool_)):
+        raise ArgumentTypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
+    check_q_filter(owner, q_filter)
+    w_b = None if band is None else _nonneg_float(owner, "band", band)
+    if w_b is not None and w_b > nyquist * (1 + 1e-12):
+        raise OutOfRangeError(f"{owner}: band must be <= pi/T = {nyquist:.6g} rad/s (the Nyquist frequency); got"
+                              f" {w_b:.6g}")
+    stop = None if stop is None else _check_pair(owner, "stop", stop, nyquist)
+    if K > 0:
+        if q_filter is not None:
+            raise ArgumentError(f"{owner}: give either q_taps > 0 (Q designed) or q_filter (Q fixed), not both")
+        if w_b is None:
+            raise ArgumentError(f"{owner}: a designed Q (q_taps = {K}) needs band (w_b, rad/s) where Q must pass;"
+                                " without it Q = 0 minimises the criterion and nothing is learned")
+        if stop is not None and stop[0] <= w_b:
+            raise OutOfRangeError(f"{owner}: stop's w_s = {stop[0]:.6g} must lie above band = {w_b:.6g} rad/s")
+    elif w_b is not None or stop is not None:
+        raise ArgumentError(f"{owner}: band and stop shape a designed Q; they need q_taps > 0")
+    return K, w_b, band_tol, stop, n_iter, tol
+
+
 # --------------------------------------------------------------------------- the Q step (a linear programme)
 
 
@@ -378,48 +411,24 @@ def optimal_frf_filter(
     frf = _as_frf(owner, frf)
     n_c, n_nc, _, _, hf_bound, _, solver, options = _check_options(
         owner, n_causal, n_noncausal, (), None, hf_bound, 2, solver, solver_options)
-    K = _nonneg_int(owner, "q_taps", q_taps)
-    n_iter = _nonneg_int(owner, "n_iter", n_iter)
-    if n_iter < 1:
-        raise OutOfRangeError(f"{owner}: n_iter must be >= 1; got {n_iter}")
-    tol = _nonneg_float(owner, "tol", tol)
-    if not isinstance(exchange, (bool, np.bool_)):
-        raise ArgumentTypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
-    check_q_filter(owner, q_filter)
     dt, w, nyq = frf.dt, np.array(frf.omega), frf.nyquist
+    K, w_b, band_tol, stop, n_iter, tol = _check_q_options(owner, q_taps, q_filter, band, band_tol, stop, n_iter,
+                                                           tol, exchange, nyq)
     m, ny, n_taps = w.size, frf.ny, n_c + n_nc
     if hf_bound is not None and hf_bound[0] > nyq:
         raise OutOfRangeError(f"{owner}: hf_bound w_from must be <= pi/T = {nyq:.6g} rad/s; got {hf_bound[0]:.6g}")
-
     band_idx = stop_idx = None
     stop_level = 0.0
     if K > 0:
-        if q_filter is not None:
-            raise ArgumentError(f"{owner}: give either q_taps > 0 (Q designed) or q_filter (Q fixed), not both")
-        if band is None:
-            raise ArgumentError(f"{owner}: a designed Q (q_taps = {K}) needs band (w_b, rad/s) where Q must pass;"
-                                " without it Q = 0 minimises the criterion and nothing is learned")
-        w_b = _nonneg_float(owner, "band", band)
-        if w_b > nyq * (1 + 1e-12):
-            raise OutOfRangeError(f"{owner}: band must be <= pi/T = {nyq:.6g} rad/s (the Nyquist frequency); got"
-                                  f" {w_b:.6g}")
         band_idx = np.flatnonzero(w <= w_b)
         if band_idx.size == 0:
             raise OutOfRangeError(f"{owner}: band = {w_b:.6g} rad/s holds no measured frequency (the lowest is"
                                   f" {w[0]:.6g} rad/s): the Q requirement would constrain nothing")
-        band_tol = _nonneg_float(owner, "band_tol", band_tol)
-        if band_tol >= 1.0:
-            raise OutOfRangeError(f"{owner}: band_tol must be in [0, 1) (|Q - 1| <= band_tol keeps Q away from 0);"
-                                  f" got {band_tol}")
         if stop is not None:
-            w_s, stop_level = _check_pair(owner, "stop", stop, nyq)
-            if w_s <= w_b:
-                raise OutOfRangeError(f"{owner}: stop's w_s = {w_s:.6g} must lie above band = {w_b:.6g} rad/s")
+            w_s, stop_level = stop
             stop_idx = np.flatnonzero(w >= w_s)
             if stop_idx.size == 0:
                 raise OutOfRangeError(f"{owner}: stop w_s = {w_s:.6g} rad/s holds no measured frequency")
-    elif band is not None or stop is not None:
-        raise ArgumentError(f"{owner}: band and stop shape a designed Q; they need q_taps > 0")
 
     # the data: at 0 and pi/T a real response is taken exactly real (the cones drop their imaginary rows)
     G = np.array(frf.response[:, :, 0])
@@ -511,7 +520,7 @@ def optimal_frf_filter(
         L=H, Q=current_q(), h_taps=h_taps, q_coefficients=None if q_coef is None else q_coef.copy(),
         lead=n_nc, objective=history[-1].objective, point_criterion=float(np.max(values(x, qw))),
         nominal_point_criterion=float(np.max((1.0 if qw is None else qw) * np.abs(1.0 - A @ x))),
-        frequencies=w, band=None if K == 0 else float(band), history=tuple(history), converged=converged,
+        frequencies=w, band=w_b, history=tuple(history), converged=converged,
         solve_time=solve_time,
     )
 
@@ -576,17 +585,10 @@ class FRFFilter(FilterLaw):
         self.stop, self.hf_bound, self.n_grid, self.n_iter, self.tol = stop, hf_bound, n_grid, n_iter, tol
         self.solver, self.solver_options, self.exchange, self.frf, self.q_filter = (
             solver, solver_options, exchange, frf, q_filter)
-        check_q_filter(owner, q_filter)
         _check_options(owner, n_causal, n_noncausal, (), None, hf_bound, n_grid, solver, solver_options)
-        K = _nonneg_int(owner, "q_taps", q_taps)
-        if K > 0 and q_filter is not None:
-            raise ArgumentError(f"{owner}: give either q_taps > 0 (Q designed) or q_filter (Q fixed), not both")
-        if K > 0 and band is None:
-            raise ArgumentError(f"{owner}: q_taps = {K} needs band (w_b, rad/s) where the designed Q must pass")
+        _check_q_options(owner, q_taps, q_filter, band, band_tol, stop, n_iter, tol, exchange)
         if frf is not None:
             _as_frf(owner, frf)
-        if not isinstance(exchange, (bool, np.bool_)):
-            raise ArgumentTypeError(f"{owner}: exchange must be True or False; got {exchange!r}")
 
     def _more_tags(self) -> dict[str, Any]:
         tags = super()._more_tags()
