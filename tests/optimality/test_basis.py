@@ -283,3 +283,50 @@ def test_bad_designs_are_named(trial):
     op = wb.BasisFunctionILC(bases=["velocity", "acceleration"]).design(trial, ref)
     with pytest.raises(DimensionError, match="theta must have 2 entries"):
         op.feedforward([1.0, 2.0, 3.0])
+
+
+# --------------------------------------------------------------------------- the study
+def series_of_inverse(plant: wb.Plant, order: int) -> np.ndarray:
+    """Taylor coefficients c_0..c_order of 1/P(s) at s = 0 from the state-space matrices (numpy only): for one input
+    and one output with D = 0, den = det(sI - A) and num = C adj(sI - A) B = det(sI - A + B C) - det(sI - A);
+    den(s) = num(s) q(s) + O(s^(order+1)) is solved for q term by term."""
+    den = np.poly(plant.A)
+    num = np.poly(plant.A - plant.B @ plant.C) - den
+    num, den = np.trim_zeros(num, "f")[::-1], den[::-1]  # ascending powers
+    num = np.pad(num, (0, order + 1))[: order + 1]
+    den = np.pad(den, (0, order + 1))[: order + 1]
+    q = np.zeros(order + 1)
+    for j in range(order + 1):
+        q[j] = (den[j] - num[1:j + 1][::-1] @ q[:j]) / num[0]
+    return q
+
+
+def test_physical_gains_are_the_series_of_the_plants_inverse():
+    from workbench.problems import load_problem
+    from workbench.studies.basis import feedforward_gains
+
+    prob = load_problem("basis_functions")
+    two = {k: float(prob.get(f"two_mass.{k}")) for k in ("Jm", "k", "c", "bm", "bl")}
+    for table, Jl in (("plant", "Jl"), ("true_plant", "Jl_true")):
+        gains = feedforward_gains(Jl=float(prob.get(f"two_mass.{Jl}")), **two)
+        q = series_of_inverse(prob.plant(table), 4)
+        assert abs(q[0]) < 1e-9 * abs(q[1])  # no position term: a rigid-body mode
+        np.testing.assert_allclose([gains[b] for b in ("velocity", "acceleration", "jerk", "snap")], q[1:], rtol=1e-8)
+
+
+def test_study_extrapolates_on_the_true_machine():
+    from workbench.studies import basis
+
+    res = basis.study()
+    s, runs = res["setup"], res["runs"]
+    fb_new = s["feedback_l2"][1]
+    for name in ("basis ILC (inverse)", "basis ILC (norm-optimal)"):
+        r = runs[name]
+        assert r["h2"].l2_error[0] < 0.02 * fb_new  # trial 1 on the new move: extrapolated
+        assert r["parameter_radius"] < 1
+        # the inertia term of the TRUE machine (not the model's), from the physics, within 1 %
+        assert r["theta1"][1] == pytest.approx(s["gains_true"]["acceleration"], rel=1e-2)
+        np.testing.assert_array_equal(r["theta2"].shape, (4,))
+    assert runs["NOILC"]["h2"].l2_error[0] > fb_new  # its input for the old move is worse than none
+    assert runs["NOILC"]["h2"].l2_error[-1] < 1e-3 * runs["NOILC"]["h2"].l2_error[0]  # ... until it relearns
+    assert [row["verdict"] for row in basis.check()] == ["converges", "converges"]

@@ -66,6 +66,8 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
           "workbench.studies.suzuki_arm"),
     Study("wang_chen", "Wang and Chen: adaptive learning for unstable nonminimum-phase plants",
           ("wang_chen_nmp2", "wang_chen_nmp3"), "workbench.studies.wang_chen"),
+    Study("basis_functions", "Basis-function ILC: a feedforward that extrapolates to a new reference",
+          ("basis_functions",), "workbench.studies.basis"),
 )}
 
 
