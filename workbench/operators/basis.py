@@ -11,12 +11,13 @@ trials, and because :math:`\Psi` is rebuilt from whatever reference comes next, 
 and Bosgra, 2010, "Using basis functions in iterative learning control: trial invariance and
 convergence"; Bolder and Oomen, 2015, "Rational basis functions in iterative learning control - with
 experimental verification on a motion system", IEEE TCST 23(2); Oomen, 2020, "Learning for advanced motion
-control", section on flexibility to varying tasks).
+control": flexibility to varying tasks).
 
 With :math:`e_k = r - y_k` and the lifted model :math:`G` (:mod:`workbench.lifted`), the two updates in
 parameter space are
 
-* **norm-optimal** (van de Wijdeven and Bosgra, eq. (12); Bolder and Oomen, eq. (14)): the minimiser of
+* **norm-optimal** (the norm-optimal ILC of Amann, Owens and Rogers, 1996, restricted to the span of
+  :math:`\Psi`, as in both basis-function papers): the minimiser of
   :math:`\|e_{k+1}\|_{Q}^2 + \|\theta_{k+1} - \theta_k\|_{R}^2` for the model,
 
   .. math:: \theta_{k+1} = \theta_k + \gamma\,(\Psi^T G^T Q G \Psi + R)^{-1} \Psi^T G^T Q\, e_k;
