@@ -192,6 +192,11 @@ class ConstraintFamily:
     r"""Rows :math:`l \le A z + o(\theta) \le h` of one kind (e.g. "input bounds").
 
     Only rows with a finite side enter the programme; ``offset(u_k, e_k)`` gives :math:`o`.
+    ``equality=True`` (with ``lower == upper``, finite) poses the rows as equalities :math:`A z + o = l`
+    (e.g. the targets of point-to-point ILC): cvxpy's ``==`` and PIQP's :math:`A x = b`, not two opposite
+    inequalities, which leave an interior point no strictly feasible interior. Their multiplier :math:`\nu`
+    (Lagrangian :math:`\nu^T (A z + o - l)`) is reported split, :math:`\lambda_h = \max(\nu, 0)`,
+    :math:`\lambda_l = \max(-\nu, 0)`, so :func:`kkt_certificate` checks it like any two-sided row.
     """
 
     name: str
@@ -199,6 +204,7 @@ class ConstraintFamily:
     lower: np.ndarray
     upper: np.ndarray
     offset: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    equality: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -826,6 +832,13 @@ class ConvexProgramme(ProgrammeChecks):
             lo_rows = np.flatnonzero(np.isfinite(fam.lower))
             hi_rows = np.flatnonzero(np.isfinite(fam.upper))
             lo_p = hi_p = c_lo = c_hi = None
+            if fam.equality:  # A z == the "lower" side (= upper): in the lower slot, no upper rows
+                hi_rows = hi_rows[:0]
+                lo_p = cp.Parameter(lo_rows.size, name=f"{fam.name} value")
+                c_lo = fam.A[lo_rows] @ z == lo_p
+                cons.append(c_lo)
+                self._rows.append((fam, lo_rows, hi_rows, lo_p, hi_p, c_lo, c_hi))
+                continue
             if lo_rows.size:
                 lo_p = cp.Parameter(lo_rows.size, name=f"{fam.name} lower")
                 c_lo = fam.A[lo_rows] @ z >= lo_p
@@ -913,6 +926,8 @@ class ConvexProgramme(ProgrammeChecks):
                 lam_l[lo_rows] = sigma * np.asarray(c_lo.dual_value, dtype=float)
             if c_hi is not None:
                 lam_h[hi_rows] = sigma * np.asarray(c_hi.dual_value, dtype=float)
+            if fam.equality:  # cvxpy's dual nu of A z == l (Lagrangian nu' (A z - l)), split into the two sides
+                lam_l, lam_h = np.maximum(-lam_l, 0.0), np.maximum(lam_l, 0.0)
             out[fam.name] = (lam_l, lam_h)
         return out
 

@@ -572,3 +572,48 @@ def html(obj: Any) -> str:
     body = "".join(f"<tr><th style='text-align:left'>{_html.escape(k)}</th><td>{_html.escape(v)}</td></tr>"
                    for k, v in rows)
     return f"<table><caption>{_html.escape(name)}</caption>{body}</table>"
+
+
+# ---------------------------------------------------------------------------- point-to-point (issue 15)
+def target_errors(histories: Any, samples: Any, targets: Any, title: str | None = None) -> Figure:
+    r"""The error at the target samples per trial, :math:`\max_{i \in \mathcal S} |y^*_i - y_k(i)|` (log
+    axis), for one or several histories together: the measure of a point-to-point law
+    (:class:`~workbench.operators.point_to_point.PointToPoint`), whose trial is free away from its targets.
+
+    Parameters
+    ----------
+    histories : History, sequence of History, or mapping label -> History
+    samples : sequence of int
+        The target samples, indices of the output grid ``History.t`` (``PointToPoint.samples_``).
+    targets : array_like ``(len(samples),)`` or ``(len(samples), ny)``
+        The target of each sample (``PointToPoint.targets_``).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes; line ``j`` is history ``j`` (x: trial 1..K, y: the largest target error of the trial).
+    """
+    owner = "plots.target_errors"
+    pairs = _histories(owner, histories)
+    idx = np.asarray(samples)
+    if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer):
+        raise ArgumentTypeError(f"{owner}: samples must be a non-empty sequence of sample indices (int); got {samples!r}")
+    tgt = np.asarray(targets, dtype=float)
+    fig = _figure((6.0, 3.8))
+    ax = fig.subplots()
+    for label, h in pairs:
+        N, ny = h.y.shape[1], h.y.shape[2]
+        if idx.min() < 0 or idx.max() >= N:
+            raise OutOfRangeError(f"{owner}: samples must lie in 0..{N - 1} (the trial of {label!r}); got"
+                                  f" {int(idx.min())}..{int(idx.max())}")
+        want = tgt.reshape(idx.size, -1) if tgt.size in (idx.size, idx.size * ny) else None
+        if want is None:
+            raise DimensionError(f"{owner}: targets must hold one value (or {ny}) per sample ({idx.size}); got shape"
+                                 f" {tgt.shape}")
+        err = np.max(np.abs(want - h.y[:, idx, :]), axis=(1, 2))
+        ax.semilogy(np.arange(1, err.size + 1), err, "o-", ms=3, label=label)
+    ax.set(xlabel="trial k", ylabel=r"$\max_{i} |y^*_i - y_k(i)|$ at the targets",
+           title=title or "Error at the targets per trial")
+    _legend(ax)
+    return fig

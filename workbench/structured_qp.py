@@ -14,7 +14,8 @@ convention of :mod:`workbench.convex`. The sparse state-space programme of
 :func:`~workbench.convex.lifted_programme` is banded in time, and PIQP's sparse :math:`LDL^T` factors its
 KKT system in :math:`O(N n^3)` (AMD ordering) without forming anything dense. :class:`PIQPProgramme` maps
 the programme once: :math:`P` and the dynamics :math:`A_{eq} z = 0` as they are, bounds on single
-variables (the input bounds) to :math:`x_l, x_u`, every other constraint row to :math:`G`; the solver is set
+variables (the input bounds) to :math:`x_l, x_u`, the rows of an ``equality`` family (the targets of
+point-to-point ILC) below the dynamics in :math:`A x = b`, every other constraint row to :math:`G`; the solver is set
 up when the programme is built (at design) and only ``update``\ d (the linear term and the bounds) per trial. The solution
 carries the multipliers in :mod:`workbench.convex`'s format, so :func:`~workbench.convex.kkt_certificate`
 checks it with the same arithmetic as the cvxpy path.
@@ -121,11 +122,26 @@ class PIQPProgramme(ProgrammeChecks):
         has_eq = qp.A_eq is not None and qp.A_eq.shape[0] > 0
         self._A = (qp.A_eq if sp.isspmatrix_csc(qp.A_eq) else sp.csc_matrix(qp.A_eq)) if has_eq else None
         self._b = np.zeros(qp.A_eq.shape[0]) if has_eq else None
+        # equality families: their rows below the dynamics in A x = b (b per trial, from the family's offset)
+        self._n_dyn = qp.A_eq.shape[0] if has_eq else 0
+        self._eqs: list[tuple[ConstraintFamily, np.ndarray, int]] = []  # (family, its rows, offset in A)
+        eq_blocks, m_eq = [], self._n_dyn
+        for fam in qp.families:
+            if fam.equality:
+                rows = np.flatnonzero(np.isfinite(fam.lower))
+                self._eqs.append((fam, rows, m_eq))
+                eq_blocks.append(sp.csr_matrix(fam.A)[rows])
+                m_eq += rows.size
+        if eq_blocks:
+            self._A = sp.csc_matrix(sp.vstack(([self._A] if has_eq else []) + eq_blocks, format="csr"))
+            self._b = np.zeros(m_eq)
         # one family of single-variable rows (the input bounds) to x_l, x_u; every other row to G
         self._box: tuple[ConstraintFamily, np.ndarray] | None = None
         self._rows: list[tuple[ConstraintFamily, np.ndarray, int]] = []  # (family, its rows in G, offset in G)
         blocks, m = [], 0
         for fam in qp.families:
+            if fam.equality:
+                continue
             cols = _box_columns(fam, n) if self._box is None else None
             if cols is not None and np.unique(cols).size == cols.size:
                 self._box = (fam, cols)
@@ -193,10 +209,16 @@ class PIQPProgramme(ProgrammeChecks):
             x_l, x_u = np.full(qp.n, -np.inf), np.full(qp.n, np.inf)
             x_l[cols], x_u[cols] = fam.lower - o, fam.upper - o
             sides.append((None, x_l[cols], None, x_u[cols]))
+        b = None
+        if self._eqs:
+            b = np.zeros(self._b.size)
+            for fam, rows, off in self._eqs:
+                b[off:off + rows.size] = fam.lower[rows] - fam.offset(u, e)[rows]
+            sides.append((None, b[self._n_dyn:], None, b[self._n_dyn:]))
         big = max((float(np.abs(v[np.isfinite(v)]).max(initial=0.0)) for _, lo, _, hi in sides for v in (lo, hi)),
                   default=0.0)
         sigma = bounded_scale(self.scale_of(m, sides), big)
-        data = {"c": qp.linear(u, e), "h_l": h_l, "h_u": h_u, "x_l": x_l, "x_u": x_u}
+        data = {"c": qp.linear(u, e), "h_l": h_l, "h_u": h_u, "x_l": x_l, "x_u": x_u, "b": b}
         for v in data.values():
             if v is not None:
                 v /= sigma  # in place: these arrays are this solve's own (no n-vector copies at long trials)
@@ -220,6 +242,8 @@ class PIQPProgramme(ProgrammeChecks):
                     kw.update(h_l=d["h_l"], h_u=d["h_u"])
                 if self._box is not None:
                     kw.update(x_l=d["x_l"], x_u=d["x_u"])
+                if d["b"] is not None:
+                    kw.update(b=d["b"])
                 self._solver.update(**kw)
             t1 = time.perf_counter()
             raw = self._solver.solve()
@@ -232,6 +256,8 @@ class PIQPProgramme(ProgrammeChecks):
         z = sigma * np.array(res.x, dtype=float)
         nu = sigma * np.array(res.y, dtype=float) if self._A is not None else None
         mult = self._multipliers(res, sigma)
+        if self._eqs:  # y holds the dynamics' multipliers, then the equality families' (in mult)
+            nu = nu[:self._n_dyn] if self._n_dyn else None
         status = _STATUS.get(name, name)
         sol = Solution(qp, u, e, z, nu, mult, "optimal", 0.0, solver_time)
         if status == "user_limit" and sol.certificate.max_residual <= INACCURATE_TOLERANCE:
@@ -252,11 +278,12 @@ class PIQPProgramme(ProgrammeChecks):
         for key, value in self._settings.items():
             setattr(solver.settings, key, value)
         G, h_l, h_u = (self._G, d["h_l"], d["h_u"]) if self._m_G else (None, None, None)
-        solver.setup(self._P, d["c"], self._A, self._b, G, h_l, h_u, d["x_l"], d["x_u"])
+        solver.setup(self._P, d["c"], self._A, self._b if d.get("b") is None else d["b"], G, h_l, h_u, d["x_l"],
+                     d["x_u"])
         self._solver = solver
 
     def _multipliers(self, res, sigma: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """PIQP's inequality multipliers as ``{family: (lambda_lower, lambda_upper)}`` over each family's rows."""
+        """PIQP's multipliers as ``{family: (lambda_lower, lambda_upper)}`` over each family's rows."""
         out = {}
         z_l, z_u = np.asarray(res.z_l, dtype=float), np.asarray(res.z_u, dtype=float)
         for fam, rows, off in self._rows:
@@ -268,6 +295,11 @@ class PIQPProgramme(ProgrammeChecks):
             fam, cols = self._box
             out[fam.name] = (self._clean(fam.lower, sigma * np.asarray(res.z_bl, dtype=float)[cols]),
                              self._clean(fam.upper, sigma * np.asarray(res.z_bu, dtype=float)[cols]))
+        for fam, rows, off in self._eqs:  # y of A x = b (Lagrangian y' (A x - b)), split into the two sides
+            y = sigma * np.asarray(res.y, dtype=float)[off:off + rows.size]
+            lam_l, lam_h = np.zeros(fam.lower.size), np.zeros(fam.lower.size)
+            lam_l[rows], lam_h[rows] = np.maximum(-y, 0.0), np.maximum(y, 0.0)
+            out[fam.name] = (lam_l, lam_h)
         return {fam.name: out[fam.name] for fam in self.qp.families}  # the families' order
 
     @staticmethod
@@ -288,7 +320,7 @@ class PIQPProgramme(ProgrammeChecks):
         for key, value in self._settings.items():
             setattr(solver.settings, key, value)
         G, h_l, h_u = (sub._G, d["h_l"], d["h_u"]) if sub._m_G else (None, None, None)
-        solver.setup(sub._P, d["c"], sub._A, sub._b, G, h_l, h_u, d["x_l"], d["x_u"])
+        solver.setup(sub._P, d["c"], sub._A, sub._b if d["b"] is None else d["b"], G, h_l, h_u, d["x_l"], d["x_u"])
         name = solver.solve().name
         return True if name == "PIQP_SOLVED" else False if name == "PIQP_PRIMAL_INFEASIBLE" else None
 

@@ -416,7 +416,7 @@ class PointToPoint(NormOptimal):
             fams = base(Y, Eu)
             if energy:  # 0 <= G_P du - beta eps_k <= 0: the predicted target error is (1 - beta) eps_k
                 fams.append(ConstraintFamily(TARGET_FAMILY, Y[rows], np.zeros(rows.size), np.zeros(rows.size),
-                                             lambda u, e: -beta * e[rows]))
+                                             lambda u, e: -beta * e[rows], equality=True))
             return fams
 
         form = "sparse" if self.formulation == "auto" else self.formulation

@@ -68,6 +68,8 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
           ("wang_chen_nmp2", "wang_chen_nmp3"), "workbench.studies.wang_chen"),
     Study("basis_functions", "Basis-function ILC: a feedforward that extrapolates to a new reference",
           ("basis_functions",), "workbench.studies.basis"),
+    Study("point_to_point", "Point-to-point ILC: least input energy through via points and dwell windows",
+          ("point_to_point",), "workbench.studies.point_to_point"),
 )}
 
 
