@@ -18,6 +18,8 @@ Layout (see ``problems/README.md``; the JSON Schema is :func:`json_schema`, ``wo
                   with kp, ki, kd, tf [, dt]; learn_at, method        (workbench.ClosedLoop)
     [sampling]    T (a period or a list), sweep                    -> Sampling
     [trial]       duration or N, n_trials, grid                    -> Trial
+    [measured]    frf, trials (data files beside the problem file), -> MeasuredData (Problem.measured_frf,
+                  dt, structure, n | na, nb, delay                     Problem.identified_plant)
     [reference]   kind = "polynomial" | "sinusoid" | "step", ...   -> PolynomialReference | ...
     [[design]]    name, kind, the kind's parameters                -> DesignSpec (one subclass per kind)
     [expected]    key = {value = ..., tol = ..., source = "..."}   -> ExpectedSpec
@@ -88,7 +90,7 @@ __all__ = [
     "DEFAULT_N_TRIALS", "PARAMETER_ALIASES", "PROBLEMS_DIR", "DesignSpec", "Expected", "ExpectedSpec",
     "PIDController", "PlantSetMember", "StateSpaceController", "StateSpacePlantMember", "TransferFunctionController",
     "TransferFunctionPlantMember", "VerificationPlant",
-    "PolynomialReference", "Problem", "ProblemError", "ProblemMeta", "ProblemSpec", "Sampling",
+    "MeasuredData", "PolynomialReference", "Problem", "ProblemError", "ProblemMeta", "ProblemSpec", "Sampling",
     "SinusoidReference", "StateSpacePlant", "StepReference", "TransferFunctionPlant", "Trial",
     "as_problem", "build_design", "design_kinds", "design_kinds_markdown", "design_model", "json_schema", "write_schema_files",
     "known_problems", "load_problem", "parse_problem", "validate_schema",
@@ -321,6 +323,27 @@ class Trial(_Table):
     N: PosInt | None = Field(None, description="samples (instead of duration)")
     n_trials: PosInt | None = Field(None, description=f"trials to run (default {DEFAULT_N_TRIALS})")
     grid: PosFloat | None = Field(None, description="s: the grid of continuous-time laws")
+
+
+class MeasuredData(_Table):
+    r"""``[measured]``: the plant from data files, named relative to the problem file's folder and kept inside it
+    (no absolute path, no ``..``, no symbolic link leading out; :func:`workbench.frf.load_frf`).
+
+    ``frf`` is a measured frequency response (``.csv`` or ``.npz``, the formats of :mod:`workbench.frf`);
+    ``trials`` an ``.npz`` of recorded trials (arrays ``u`` and ``y``, ``(N,)`` or ``(M, N)``, optional ``dt``)
+    identified by least squares on ``structure`` (:func:`workbench.frf.identify_plant`: ``"fir"`` with ``n``
+    taps, or ``"arx"`` with ``na``, ``nb``, ``delay``)."""
+
+    frf: Name | None = Field(None, description="an FRF data file (.csv or .npz), relative to the problem file")
+    trials: Name | None = Field(None, description="an .npz of recorded trials (u, y), relative to the problem file")
+    dt: PosFloat | None = Field(None, description="s: the data's sampling period, if the files do not give it")
+    structure: Literal["fir", "arx"] | None = Field(None, description="the identified model's structure (trials)")
+    n: PosInt | None = Field(None, description="FIR taps")
+    na: Annotated[int, Strict(), Ge(0), _Says("an integer >= 0", "integers >= 0")] | None = Field(
+        None, description="ARX: the output lags")
+    nb: PosInt | None = Field(None, description="ARX: the input taps")
+    delay: Annotated[int, Strict(), Ge(0), _Says("an integer >= 0", "integers >= 0")] = Field(
+        1, description="ARX: the input delay (samples)")
 
 
 class PolynomialReference(_Table):
@@ -627,6 +650,7 @@ class ProblemSpec(BaseModel):
     controller: ControllerSpec | None = Field(None, description="a feedback controller closed around every plant")
     sampling: Sampling = Sampling()
     trial: Trial = Trial()
+    measured: MeasuredData | None = Field(None, description="the plant from data files beside the problem file")
     reference: ReferenceSpec | None = None
     design: tuple[DesignSpec, ...] = ()
     expected: Annotated[dict[str, ExpectedSpec], *_Frozen] = Field(
@@ -1066,6 +1090,61 @@ class Problem:
         except WorkbenchError as exc:
             raise ProblemError(f"{self.path}: [{table}] with [controller] at T = {T} s: {exc}") from exc
 
+    def _measured(self) -> MeasuredData:
+        if self.spec.measured is None:
+            raise ProblemError(f"{self.path}: no [measured] table")
+        return self.spec.measured
+
+    def measured_frf(self):
+        """The ``[measured] frf`` file as a :class:`~workbench.frf.MeasuredFRF` (its ``dt`` from the file or
+        ``[measured] dt``), the path kept inside the problem file's folder."""
+        from .frf import load_frf
+
+        m = self._measured()
+        if m.frf is None:
+            raise ProblemError(f"{self.path}: [measured] frf: not given")
+        try:
+            return load_frf(m.frf, dt=m.dt, name=f"{self.name} (measured)", root=self.path.parent)
+        except WorkbenchError as exc:
+            raise ProblemError(f"{self.path}: [measured] frf: {exc}") from exc
+
+    def measured_trials(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(u, y, dt)`` of the ``[measured] trials`` file (``.npz`` with ``u``, ``y`` and optionally ``dt``)."""
+        m = self._measured()
+        if m.trials is None:
+            raise ProblemError(f"{self.path}: [measured] trials: not given")
+        p = _data_path(self.path, "trials", m.trials)
+        if p.suffix.lower() != ".npz" or not p.is_file():
+            raise ProblemError(f"{self.path}: [measured] trials: {m.trials!r} must be an existing .npz file")
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                arrays = {k: np.asarray(z[k]) for k in z.files}
+        except (ValueError, OSError) as exc:
+            raise ProblemError(f"{self.path}: [measured] trials: {m.trials!r} is not a readable NPZ ({exc})") from None
+        unknown = set(arrays) - {"u", "y", "dt"}
+        if unknown or not {"u", "y"} <= set(arrays):
+            raise ProblemError(f"{self.path}: [measured] trials: {m.trials!r} must hold arrays u, y (and dt); found"
+                               f" {sorted(arrays)}")
+        dt = float(arrays["dt"]) if "dt" in arrays else m.dt
+        if dt is None:
+            raise ProblemError(f"{self.path}: [measured] dt: the trials give no dt; set [measured] dt")
+        if m.dt is not None and "dt" in arrays and not np.isclose(dt, m.dt, rtol=1e-12, atol=0.0):
+            raise ProblemError(f"{self.path}: [measured] dt = {m.dt} conflicts with the trials' dt = {dt}")
+        return arrays["u"], arrays["y"], dt
+
+    def identified_plant(self) -> Plant:
+        """The plant identified from ``[measured] trials`` on ``[measured] structure``
+        (:func:`workbench.frf.identify_plant`)."""
+        from .frf import identify_plant
+
+        m = self._measured()
+        u, y, dt = self.measured_trials()
+        try:
+            return identify_plant(u, y, dt, m.structure or "", n=m.n, na=m.na, nb=m.nb, delay=m.delay,
+                                  name=f"{self.name} (identified)")
+        except WorkbenchError as exc:
+            raise ProblemError(f"{self.path}: [measured] trials: {exc}") from exc
+
     def true_plants(self, T: float) -> list[Plant]:
         """The sampled plants of :meth:`verification_plants` (named ``"true plant"`` and by the set's names)."""
         return [v.plant for v in self.verification_plants(T)]
@@ -1217,8 +1296,8 @@ def _number_fields(data: Mapping[str, Any]) -> Iterator[str]:
                     yield f"{table}.{key}"
 
 
-_STANDARD = ("problem", "plant", "true_plant", "plant_set", "controller", "sampling", "trial", "reference", "design",
-             "expected", "sources")
+_STANDARD = ("problem", "plant", "true_plant", "plant_set", "controller", "sampling", "trial", "measured", "reference",
+             "design", "expected", "sources")
 
 
 def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
@@ -1266,6 +1345,7 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
         if spec.plant is not None and spec.plant.dt is None and spec.sampling.T is None:
             faults.append(f"{path}: [sampling] T: a continuous [plant] needs a sampling period (or give [plant] dt)")
     faults += _limit_faults(path, spec)
+    faults += _measured_faults(path, spec)
     for table in ("true_plant", "plant_set", "controller"):
         if getattr(spec, table) and spec.plant is None:
             faults.append(f"{path}: [{table}]: needs the model, a [plant] table")
@@ -1291,6 +1371,40 @@ def _parse(path: Path, data: Mapping[str, Any]) -> ProblemSpec:
     for d in spec.design:  # the laws' own checks of their values (NormOptimal(R=-1) ...), at load time
         build_design(d, T, where=str(path))
     return spec
+
+
+def _data_path(path: Path, key: str, name: str) -> Path:
+    """A ``[measured]`` file named relative to the problem file's folder, refused (``ProblemError``) if it leaves it."""
+    from .frf import _inside
+
+    try:
+        return _inside(name, Path(path).parent, f"{path}: [measured] {key}")
+    except WorkbenchError as exc:
+        raise ProblemError(str(exc)) from None
+
+
+def _measured_faults(path: Path, spec: ProblemSpec) -> list[str]:
+    """``[measured]``: paths inside the problem's folder, and the structure's orders given with it."""
+    m = spec.measured
+    if m is None:
+        return []
+    faults = []
+    for key in ("frf", "trials"):
+        name = getattr(m, key)
+        if name is not None:
+            try:
+                _data_path(path, key, name)
+            except ProblemError as exc:
+                faults.append(str(exc))
+    if m.frf is None and m.trials is None:
+        faults.append(f"{path}: [measured]: names no data file; give frf or trials")
+    if m.trials is not None and m.structure is None:
+        faults.append(f"{path}: [measured] structure: trials need a structure, 'fir' (with n) or 'arx' (na, nb, delay)")
+    need = {"fir": ("n",), "arx": ("na", "nb")}.get(m.structure or "", ())
+    for key in need:
+        if getattr(m, key) is None:
+            faults.append(f"{path}: [measured] {key}: missing; structure {m.structure!r} needs {', '.join(need)}")
+    return faults
 
 
 def _limit_faults(path: Path, spec: ProblemSpec) -> list[str]:
