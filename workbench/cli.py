@@ -160,6 +160,17 @@ _CHECK_COLUMNS = (("design", "design"), ("T", "T"), ("N", "N"), ("plant", "plant
                   ("asymptotic", "asymptotic"), ("monotone", "monotone"), ("max_input", "max |u|"))
 
 
+def _robust_rows(problem: Problem, rows: list[dict]) -> list[dict]:
+    """For a problem with a ``[[plant_set]]``: the robust certificate of each design over the model, the
+    ``[true_plant]`` and the set's members (:func:`workbench.robust.certificates_from_rows`, exact per member),
+    as rows (``--json``: the key ``robust``)."""
+    if not problem.designs or not problem.spec.plant_set:
+        return []
+    from .robust import certificates_from_rows
+
+    return [c.as_row() for c in certificates_from_rows(rows)]
+
+
 def cmd_check(args) -> int:
     problem = load_problem(args.problem)
     # one BLAS thread: the check is many small products and decompositions, which BLAS threads slow down (a
@@ -169,8 +180,10 @@ def cmd_check(args) -> int:
     with threadpool_limits(1, user_api="blas"):
         rows = check_rows(problem, run=not args.no_run)
     bad = _expected_failures(problem, rows)
+    robust = _robust_rows(problem, rows)
     if args.json:
-        print(json.dumps({"problem": problem.name, "rows": rows, "expected_failures": bad}, default=float, indent=2))
+        print(json.dumps({"problem": problem.name, "rows": rows, "expected_failures": bad}
+                         | ({"robust": robust} if robust else {}), default=float, indent=2))
     elif problem.designs:
         cols = [(k, h) for k, h in _CHECK_COLUMNS if any(k in r for r in rows)]
         print(_table([h for _, h in cols], [[r.get(k) for k, _ in cols] for r in rows]))
@@ -187,6 +200,12 @@ def cmd_check(args) -> int:
             if r.get("criterion_error"):
                 notes.append(f"no frequency criterion: {r['criterion_error']}")
             print(f"  {r['design']} (T = {r['T']:g} s) on {r['plant']}: " + "; ".join(notes))
+        if robust:
+            print("\nrobust certificates (workbench.robust_criterion) over the model and every plant it is verified on:")
+            print(_table(["design", "members", "criterion", "value", "margin", "method", "worst", "state",
+                          "induced norm", "monotone"],
+                         [[r["design"], r["members"], r["criterion"], r["value"], r["margin"], r["method"], r["worst"],
+                           r["state"], r["induced_norm"], r["induced_norm_state"]] for r in robust]))
     else:
         keys = [k for k in rows[0] if not k.endswith("_error")] if rows else []
         print(_table(keys, [[r.get(k) for k in keys] for r in rows]))
