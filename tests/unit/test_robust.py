@@ -1,0 +1,227 @@
+"""workbench.robust: robust certificates against independent references.
+
+* the parametric certificate against brute-force sampling of the box with a CLOSED FORM of the criterion: for
+  G(z) = b / (z - a) and H(z) = g z, |1 - H G| = |(1 - g b) z - a| / |z - a| is a ratio of two affine functions of
+  cos w on the unit circle, so its supremum is at w = 0 or w = pi: max(|1 - g b - a| / (1 - a), |1 - g b + a| / (1 + a));
+* several models: the max of learning_criterion per member, computed separately;
+* the induced norm: numpy.linalg.norm(I - G_m L0, 2) of each member's dense lifted map;
+* verdicts near 1 from the same closed form; bad input.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import workbench as wb
+from workbench.exceptions import (
+    ArgumentError,
+    ArgumentTypeError,
+    NotDesignedError,
+    OutOfRangeError,
+    TimeDomainError,
+    UnstableSystemError,
+)
+from workbench.robust import ParametricPlantSet, certificates_from_rows, robust_criterion
+from workbench.verdict import MARGIN
+
+DT = 0.01
+
+
+def first_order(a: float, b: float, name: str = "") -> wb.Plant:
+    return wb.Plant.from_tf([b], [1.0, -a], dt=DT, name=name)
+
+
+def closed_form(a, b, g):
+    """sup_w |1 - g z b / (z - a)| on |z| = 1 (the module docstring): reached at w = 0 or w = pi."""
+    gb = g * b
+    return np.maximum(np.abs(1 - gb - a) / (1 - a), np.abs(1 - gb + a) / (1 + a))
+
+
+def p_filter(g: float) -> wb.LearningFilter:
+    return wb.LearningFilter.from_fir([g], lead=1, dt=DT)  # H(z) = g z
+
+
+def test_closed_form_is_the_criterion():
+    """The reference itself, against SLICOT's H-infinity norm at a few points (so the brute force below is sound)."""
+    for a, b in ((0.2, 0.8), (0.6, 1.2), (0.4, 1.0)):
+        got = wb.learning_criterion(first_order(a, b), p_filter(0.5)).value
+        assert got == pytest.approx(float(closed_form(a, b, 0.5)), rel=1e-9)
+
+
+def test_parametric_certificate_bounds_a_40x40_brute_force():
+    """The box a in [0.2, 0.6], b in [0.8, 1.2]: the brute-force max over a 40 x 40 grid (closed form, vertices
+    included, which is where this criterion peaks) is <= the certificate, and the certificate exceeds it by at
+    most the branch and bound's gap (its stated bound_error <= gap, and the sampled max is a member's value)."""
+    pset = ParametricPlantSet(first_order, {"a": (0.2, 0.6), "b": (0.8, 1.2)}, n_samples=5, gap=0.02)
+    cert = robust_criterion(pset, p_filter(0.5))
+    A, B = np.meshgrid(np.linspace(0.2, 0.6, 40), np.linspace(0.8, 1.2, 40))
+    brute = float(closed_form(A, B, 0.5).max())
+    assert cert.method == "sampling+lipschitz" and cert.criterion == "sup |Q(1 - HG)|"
+    assert brute <= cert.value + 1e-12
+    assert cert.value - brute <= pset.gap + 1e-9
+    assert 0 <= cert.bound_error <= pset.gap
+    assert cert.sampled_max == pytest.approx(brute, rel=1e-9)  # the worst vertex was sampled
+    assert cert.worst == pytest.approx({"a": 0.6, "b": 0.8})
+    assert cert.state == "converges" and cert.margin == pytest.approx(1 - cert.value)
+    assert "Lipschitz, not proven" in cert.assumption and len(cert.per_member) <= pset.max_evaluations
+    # every member evaluated agrees with the closed form (the per-member rows are real evaluations)
+    for r in cert.per_member[:10]:
+        assert r["criterion"] == pytest.approx(float(closed_form(r["a"], r["b"], 0.5)), rel=1e-9)
+
+
+def test_parametric_interior_peak_is_found_and_bounded():
+    """b(s) = 1 + 0.5 sin(3 s) peaks inside s in [0, 2] (at g b smallest, s = pi/2): a dense closed-form sweep
+    (20001 points) is <= the certificate, within its gap 1e-3; a fixed parameter (lo == hi) is not an axis."""
+    def build(a, s):
+        return first_order(a, 1.0 + 0.5 * np.sin(3 * s))
+
+    pset = ParametricPlantSet(build, {"a": (0.5, 0.5), "s": (0.0, 2.0)}, n_samples=5, gap=1e-3)
+    assert pset.free == ["s"]
+    cert = robust_criterion(pset, p_filter(0.5))
+    s = np.linspace(0.0, 2.0, 20001)
+    brute = float(closed_form(0.5, 1.0 + 0.5 * np.sin(3 * s), 0.5).max())
+    assert brute <= cert.value + 1e-12 and cert.value - brute <= 1e-3 + 1e-9
+    assert cert.worst["s"] == pytest.approx(np.pi / 2, abs=2e-3)
+
+
+def test_members_equal_the_max_of_the_separate_criteria_and_name_the_worst():
+    plants = [first_order(0.3, 1.0, "light"), first_order(0.6, 0.8, "heavy"), first_order(0.45, 1.1, "mid")]
+    H = p_filter(0.5)
+    separate = [wb.learning_criterion(p, H).value for p in plants]
+    cert = robust_criterion(plants, H)
+    assert cert.method == "members" and cert.value == max(separate) and cert.bound_error == 0.0
+    assert cert.worst == plants[int(np.argmax(separate))].name == "heavy"
+    assert [r["criterion"] for r in cert.per_member] == separate
+    assert cert.value == pytest.approx(float(closed_form(0.6, 0.8, 0.5)), rel=1e-9)
+
+
+def test_induced_norm_worst_case_against_dense_norms():
+    """A designed P-type law (N = 40): the worst induced norm is the max over the members of
+    numpy.linalg.norm(I - G_m L0, 2), G_m each member's own lifted matrix; L0 = p I checked independently."""
+    model = first_order(0.5, 1.0, "model")
+    N, p = 40, 0.6
+    op = wb.PType(gain=p).design(wb.lift(model, N))
+    L0 = op.lifted_matrices()[0]
+    np.testing.assert_allclose(L0, p * np.eye(N))  # the lifted P-type law, from its definition
+    plants = [model, first_order(0.3, 1.3, "stiff"), first_order(0.7, 0.7, "soft")]
+    dense = [np.linalg.norm(np.eye(N) - wb.lift(m, N).G @ (p * np.eye(N)), 2) for m in plants]
+    cert = robust_criterion(plants, op)
+    assert cert.induced_norm == pytest.approx(max(dense), rel=1e-10)
+    assert cert.induced_norm_worst == plants[int(np.argmax(dense))].name
+    assert cert.N == N and cert.induced_norm_state == ("converges" if max(dense) < 1 - MARGIN else "fails")
+    # the frequency criterion of its filter (g z with g = p) on each member, by the closed form
+    assert cert.value == pytest.approx(max(float(closed_form(m_a, m_b, p)) for m_a, m_b in
+                                           ((0.5, 1.0), (0.3, 1.3), (0.7, 0.7))), rel=1e-9)
+
+
+def test_verdict_near_one_is_marginal():
+    """a = 0.5, b = 1: the closed form is |1 - g - 0.5| / 0.5 at w = 0, = 1 at g = 1; g = 1 + 1e-7 gives
+    1 + 2e-7 (within MARGIN = 1e-6: marginal), g = 1.01 gives 1.02 (fails), g = 0.9 gives 0.8 (converges)."""
+    plants = [first_order(0.5, 1.0, "edge"), first_order(0.3, 0.9, "inner")]
+    for g, state in ((1 + 1e-7, "marginal"), (1.01, "fails"), (0.9, "converges")):
+        cert = robust_criterion(plants, p_filter(g))
+        assert cert.value == pytest.approx(max(float(closed_form(0.5, 1.0, g)), float(closed_form(0.3, 0.9, g))),
+                                           rel=1e-9, abs=1e-12)
+        assert cert.state == state, (g, cert.value)
+    # a wider tolerance makes 1.02 marginal too
+    assert robust_criterion(plants, p_filter(1.01), tolerance=0.05).state == "marginal"
+
+
+def test_bad_input_is_refused_with_a_clear_error():
+    H = p_filter(0.5)
+    with pytest.raises(ArgumentError, match="empty"):
+        robust_criterion([], H)
+    with pytest.raises(TimeDomainError, match=r"'slow' has dt = 0.02 s.*'fast'"):
+        robust_criterion([first_order(0.5, 1.0, "fast"), wb.Plant.from_tf([1.0], [1.0, -0.5], dt=0.02, name="slow")], H)
+    with pytest.raises(UnstableSystemError, match=r"member 'runaway' is unstable"):
+        robust_criterion([first_order(0.5, 1.0, "ok"), first_order(1.2, 1.0, "runaway")], H)
+    with pytest.raises(OutOfRangeError, match=r"ranges\['k'\] = \(2, 1\) has lo > hi"):
+        ParametricPlantSet(first_order, {"a": (0.2, 0.6), "k": (2.0, 1.0)})
+    with pytest.raises(UnstableSystemError, match=r"member 'a = 1\.1, b = 1' is unstable"):
+        robust_criterion(ParametricPlantSet(first_order, {"a": (0.5, 1.1), "b": (1.0, 1.0)}, n_samples=2), H)
+    with pytest.raises(ArgumentTypeError, match="H must be"):
+        robust_criterion([first_order(0.5, 1.0)], "P-type")
+    with pytest.raises(ArgumentTypeError, match="plants must be a sequence"):
+        robust_criterion(first_order(0.5, 1.0), H)
+    with pytest.raises(NotDesignedError, match="not designed"):
+        robust_criterion([first_order(0.5, 1.0)], wb.PType(gain=0.5))
+    with pytest.raises(OutOfRangeError, match="n_samples"):
+        ParametricPlantSet(first_order, {"a": (0.2, 0.6)}, n_samples=1)
+    with pytest.raises(ArgumentTypeError, match="build must be a callable"):
+        ParametricPlantSet(3, {"a": (0.2, 0.6)})
+
+
+PROBLEM = """
+[problem]
+name = "robust_small"
+title = "a small plant set"
+paper = "none"
+
+[plant]
+num = [0.5]
+den = [1.0, -0.5]
+dt = 0.01
+
+[[plant_set]]
+name = "heavy"
+num = [0.4]
+den = [1.0, -0.6]
+dt = 0.01
+
+[[plant_set]]
+name = "light"
+num = [0.6]
+den = [1.0, -0.3]
+dt = 0.01
+
+[trial]
+N = 30
+n_trials = 3
+
+[reference]
+kind = "step"
+value = 1.0
+
+[[design]]
+name = "P"
+kind = "PType"
+p = 0.8
+
+[sources]
+"plant" = "assumed"
+"plant_set" = "assumed"
+"trial" = "assumed"
+"reference" = "assumed"
+"design" = "assumed"
+"""
+
+
+def test_problem_set_and_workbench_check(tmp_path, capsys):
+    """A problem with a [[plant_set]]: robust_criterion(problem, op) covers the model and the members (the exact
+    criteria of G = b / (z - a) with H = p z, by the closed form), and `workbench check --json` carries the same
+    certificate under the new key "robust" (the rows' keys unchanged)."""
+    from workbench.cli import main
+    from workbench.designs import design_cases
+    from workbench.problems import load_problem
+
+    path = tmp_path / "robust_small.toml"
+    path.write_text(PROBLEM)
+    problem = load_problem(path)
+    case = design_cases(problem)[0]
+    cert = robust_criterion(problem, case.operator)
+    expect = {"model": closed_form(0.5, 0.5, 0.8), "heavy": closed_form(0.6, 0.4, 0.8), "light": closed_form(0.3, 0.6, 0.8)}
+    assert [r["plant"] for r in cert.per_member] == ["model", "heavy", "light"]
+    assert cert.value == pytest.approx(float(max(expect.values())), rel=1e-9)
+    assert cert.worst == max(expect, key=expect.get)
+    assert main(["check", str(path), "--json", "--no-run"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (row,) = out["robust"]
+    assert row["value"] == pytest.approx(cert.value, rel=1e-12) and row["worst"] == cert.worst
+    assert row["induced_norm"] == pytest.approx(cert.induced_norm, rel=1e-9) and row["members"] == 3
+    assert certificates_from_rows(out["rows"])[0].value == pytest.approx(cert.value, rel=1e-12)
+    assert main(["check", str(path), "--no-run"]) == 0
+    text = capsys.readouterr().out
+    assert "robust certificates" in text and "members" in text
