@@ -283,15 +283,11 @@ def _is_operator(H: Any) -> bool:
 
 
 def _is_frf(m: Any) -> bool:
-    if isinstance(m, Plant):
-        return False
-    try:
-        from .frf import MeasuredFRF
-    except ImportError:  # pragma: no cover - workbench.frf lands with issue 15's part 1
-        MeasuredFRF = ()  # noqa: N806
-    if MeasuredFRF and isinstance(m, MeasuredFRF):
-        return True
-    return type(m).__name__ == "FrequencyResponseData" and type(m).__module__.startswith("control")
+    """Measured data (:class:`workbench.frf.MeasuredFRF` or python-control ``FrequencyResponseData``): the test of
+    :func:`workbench.stability.learning_criterion`."""
+    from .stability import _is_frf as is_frf
+
+    return not isinstance(m, Plant) and is_frf(m)
 
 
 def _name(m: Any, i: int) -> str:

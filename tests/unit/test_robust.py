@@ -225,3 +225,31 @@ def test_problem_set_and_workbench_check(tmp_path, capsys):
     assert main(["check", str(path), "--no-run"]) == 0
     text = capsys.readouterr().out
     assert "robust certificates" in text and "members" in text
+
+
+def test_frf_discs_against_random_plants_inside_the_discs():
+    """Two measured data sets of known plants, each with a disc of radius r(w) = 0.05 |G(w)|: at every measured
+    point, 720 plants G + r e^{j phi} on the disc's edge (the farthest points; the interior is nearer 1 - HG's
+    maximum) give a brute-force max <= the certificate's attained value and within 1e-4 of it (720 angles: a
+    phase error <= pi/720, a cosine deficit <= r |H| (1 - cos(pi/720)) < 1e-5 r |H|); the between-points value is
+    >= the exact criterion of each plant (inside its discs); the worst names the right data set."""
+    from workbench.frf import MeasuredFRF
+
+    H = p_filter(0.5)
+    w = np.linspace(0.0, np.pi / DT, 200)
+    plants = [first_order(0.6, 0.8, "heavy"), first_order(0.3, 1.0, "light")]
+    data = [MeasuredFRF.from_plant(p, w, radius=0.05 * np.abs(p.frequency_response(w)[:, 0, 0]), name=p.name)
+            for p in plants]
+    cert = robust_criterion(data, H)
+    assert cert.method == "frf-discs"
+    phi = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
+    hz = 0.5 * np.exp(1j * w * DT)  # H(e^{jwT}) = g z
+    brute = []
+    for d in data:
+        G = d.response[:, 0, 0][:, None] + d.radius[:, None] * np.exp(1j * phi)[None, :]
+        brute.append(float(np.max(np.abs(1.0 - hz[:, None] * G))))
+    assert cert.sampled_max == pytest.approx(max(brute), abs=1e-4) and max(brute) <= cert.sampled_max + 1e-12
+    assert cert.worst == data[int(np.argmax(brute))].name
+    for p in plants:
+        assert wb.learning_criterion(p, H).value <= cert.value
+    assert cert.value >= cert.sampled_max and "disc" in cert.assumption
