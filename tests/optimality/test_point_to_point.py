@@ -254,3 +254,68 @@ def test_bad_points_windows_and_targets_are_named():
         law(bounds=(-1, 1), solver="RICCATI_IPM").design(tr, ref)
     with pytest.raises(CapabilityError, match="not linear"):
         law().design(tr, ref).lifted_matrices()
+
+
+# ---------------------------------------------------------------------------- the study (problems/point_to_point.toml)
+def test_study_reference_passes_through_the_targets():
+    """The NOILC trajectory: quintic moves (10 s^3 - 15 s^4 + 6 s^5, which is 1/2 at s = 1/2) reach each window's
+    level at its start and hold it; the via point sits half way through the return move."""
+    from workbench.studies import point_to_point as study
+
+    t = np.linspace(0.0, 1.0, 1001)
+    y = study.reference(t, [(0.40, 0.45), (0.90, 0.95)], [1.0, 0.0])
+    np.testing.assert_allclose(y[(t >= 0.40) & (t <= 0.45)], 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(y[t >= 0.90], 0.0, rtol=0, atol=1e-12)
+    assert y[np.argmin(abs(t - 0.675))] == pytest.approx(0.5, abs=1e-12)
+    assert y[np.argmin(abs(t - 0.2))] == pytest.approx(0.5, abs=1e-12)
+    from workbench.exceptions import ProblemError
+
+    with pytest.raises(ProblemError, match="follow each other"):
+        study.reference(t, [(0.5, 0.6), (0.55, 0.7)], [1.0, 0.0])
+
+
+def test_study_target_map_predicts_the_true_machine():
+    """The study's least-energy map M = I - beta G'_P G_P^+ (lifted algebra) against five simulated trials of the
+    unbounded law on the true two-mass loop."""
+    from workbench.studies import point_to_point as study
+
+    st = study.setup()
+    (_, M), _ = study.target_maps(st)
+    op = PointToPoint(points=st["points"], windows=st["windows"], targets=st["targets"], gain=st["gain"])
+    op.design(st["model"], st["reference"])
+    h = run_trials(st["true"], op, st["reference"], n_trials=5)
+    eps = op.targets_[:, 0] - h.y[0][op.samples_, 0]
+    for k in range(1, 5):
+        eps = M @ eps
+        np.testing.assert_allclose(op.targets_[:, 0] - h.y[k][op.samples_, 0], eps, rtol=0, atol=1e-7)
+
+
+@pytest.mark.slow
+def test_study_report_builds_and_keeps_the_bounds(tmp_path):
+    import json
+
+    from workbench.studies import point_to_point as study
+
+    out = study.build_report(tmp_path)
+    numbers = json.loads((out / "numbers.json").read_text())
+    lo, hi = numbers["setup"]["bounds"]
+    for r in numbers["runs"]:
+        if r["bounded"]:
+            assert max(r["max_input"]) <= max(abs(lo), abs(hi)) * (1 + 1e-7), r["name"]
+        assert r["target_error"][0] == pytest.approx(max(abs(v) for v in numbers["setup"]["targets"]))  # u_1 = 0
+    assert {"target_errors.png", "tracking.png", "inputs_p2p.png", "inputs_noilc.png"} <= {p.name for p in out.iterdir()}
+
+
+def test_two_outputs_targets_per_channel_and_dependent_rows():
+    """Targets of a single-input, two-output plant as (ny,) rows; outputs that are multiples of each other make the
+    target rows dependent, which the design names."""
+    A, B = [[0.9, 0.1], [0.0, 0.7]], [[0.0], [1.0]]
+    two = Plant.from_ss(A, B, [[1.0, 0.0], [0.0, 1.0]], dt=DT)
+    tr = lift(two, 30)
+    op = PointToPoint(points=[0.15, 0.25], targets=[[1.0, 0.2], [0.5, -0.1]]).design(tr, np.zeros((30, 2)))
+    u1 = op.update(np.zeros((30, 1)), np.zeros((30, 2)))
+    y = tr.response(u1)
+    np.testing.assert_allclose(y[op.samples_], [[1.0, 0.2], [0.5, -0.1]], rtol=0, atol=1e-9)
+    same = Plant.from_ss(A, B, [[1.0, 0.0], [2.0, 0.0]], dt=DT)
+    with pytest.raises(InfeasibleError, match="dependent"):
+        PointToPoint(points=[0.15]).design(lift(same, 30))

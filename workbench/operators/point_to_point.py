@@ -42,9 +42,11 @@ solver paths of :class:`~workbench.operators.norm_optimal.NormOptimal`:
 The energy law is the default: it is what point-to-point tasks ask for (meet the points, spend as little
 input as possible, let the rest of the trial be free), it meets the targets exactly on the model in one
 trial (``gain = 1``), and its infeasibility (the bounds too tight for the targets) is reported, not
-traded off against the error. The targets enter as equality rows ``target points`` (one row per selected
-sample and channel: in the sparse state-space programme a row on one stage, :math:`C \Delta x(i + r) + D
-\Delta u(i)`), as two-sided rows :math:`l = h` on both PIQP and cvxpy + clarabel.
+traded off against the error. The targets enter as the equality rows ``target points`` (one row per
+selected sample and channel: in the sparse state-space programme a row on one stage, :math:`C \Delta x(i + r)
++ D \Delta u(i)`), an ``equality`` :class:`~workbench.convex.ConstraintFamily`: PIQP's :math:`A x = b` below
+the dynamics, cvxpy's ``==`` for clarabel. Without bounds the energy law is one linear KKT system
+(:class:`TargetKKT`, ``backend_ == "kkt"``); a solver named in ``solver`` is used instead when asked.
 
 Times are seconds on the output grid of the trial (``lifted.t_output``, :math:`(i + r) T`): a point must
 lie on that grid (within :data:`TIME_TOLERANCE` of a period; no rounding to the nearest sample), a window
@@ -253,7 +255,10 @@ class PointToPoint(NormOptimal):
         The targets at the selected samples (None without targets and reference).
     offset_ : ndarray or None
         ``target - reference`` on the lifted error (zero away from the targets), None without targets.
-    method_, backend_, programme_, formulation_, setup_time_ : as in :class:`NormOptimal`.
+    method_, backend_ : str
+        ``"kkt"`` (the energy law without bounds, ``solver="auto"``), ``"piqp"`` / ``"PIQP"``, ``"cvxpy"`` /
+        ``"cvxpy/<SOLVER>"``, or ``"banded"`` / ``"cholesky"`` (the unbounded norm-optimal law).
+    programme_, formulation_, setup_time_ : as in :class:`NormOptimal`.
 
     Attributes set by ``update``
     ----------------------------

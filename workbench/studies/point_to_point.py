@@ -31,7 +31,7 @@ from ..exceptions import ProblemError
 from ..problems import Problem, as_problem, load_problem
 from .noilc import quintic
 
-__all__ = ["PROBLEM", "REPORT", "build_report", "check", "laws", "reference", "setup", "study"]
+__all__ = ["PROBLEM", "REPORT", "build_report", "check", "laws", "reference", "setup", "study", "target_maps"]
 
 PROBLEM = "point_to_point"
 REPORT = "point_to_point"
@@ -113,7 +113,7 @@ def study(st: dict[str, Any]) -> dict[str, Any]:
     return {"samples": sel.samples_, "targets": sel.targets_, "runs": runs}
 
 
-def _target_map(st: dict[str, Any]) -> list[tuple[str, np.ndarray]]:
+def target_maps(st: dict[str, Any]) -> list[tuple[str, np.ndarray]]:
     r"""The trial-to-trial maps of the target error on the true loop of the unbounded point-to-point laws:
     least energy :math:`I - \beta G'_P G_P^+` (from :math:`u_1 = 0`), norm-optimal
     :math:`I - G'_P L_0[:, P]`."""
@@ -137,7 +137,7 @@ def check(problem: Problem | None = None) -> list[dict]:
 
     st = setup(problem)
     maps = [(name + " (target error)", M, float(np.max(np.abs(np.linalg.eigvals(M)))), float(np.linalg.norm(M, 2)))
-            for name, M in _target_map(st)]
+            for name, M in target_maps(st)]
     L0, _ = wb.NormOptimal(Q=st["Q"], R=st["R"]).design(st["model"]).lifted_matrices()
     lc = wb.lifted_criteria(st["true"].G, L0)
     maps.append(("NOILC, full reference (whole error)", None, lc.spectral_radius, lc.induced_norm))
