@@ -252,6 +252,8 @@ def test_bad_points_windows_and_targets_are_named():
         law(bounds=(-1, 1), q_filter={"cutoff": 5.0, "order": 2})
     with pytest.raises(ChoiceError, match="RICCATI_IPM"):
         law(bounds=(-1, 1), solver="RICCATI_IPM").design(tr, ref)
+    with pytest.raises(ArgumentError, match="one linear"):
+        PointToPoint(points=POINTS, criterion="norm_optimal", solver="CLARABEL")
     with pytest.raises(CapabilityError, match="not linear"):
         law().design(tr, ref).lifted_matrices()
 

@@ -62,15 +62,26 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
-from .._validation import as_real_array
-from ..convex import BandedKKT, ConstraintFamily, ConvexProgramme, block_weights, lifted_programme
+from .._validation import as_real_array, as_trial_signal
+from ..convex import (
+    BandedKKT,
+    ConstraintFamily,
+    ConvexProgramme,
+    QuadraticProgramme,
+    Solution,
+    block_weights,
+    lifted_programme,
+)
 from ..exceptions import (
     ArgumentError,
     ArgumentTypeError,
     CapabilityError,
     ChoiceError,
     DimensionError,
+    InfeasibleError,
     OutOfRangeError,
     SolverFailure,
 )
@@ -80,7 +91,7 @@ from ..structured_qp import PIQPProgramme
 from .norm_optimal import FORMULATIONS, BoundsLike, NormOptimal, Weight, check_bounds, check_weight
 from .registry import register
 
-__all__ = ["CRITERIA", "TIME_TOLERANCE", "PointToPoint"]
+__all__ = ["CRITERIA", "TARGET_FAMILY", "TIME_TOLERANCE", "PointToPoint", "TargetKKT"]
 
 CRITERIA = ("energy", "norm_optimal")
 #: A point's time may differ from its output sample's by this fraction of the sampling period.
@@ -139,10 +150,8 @@ class TargetKKT:
 
     solver = "KKT"
 
-    def __init__(self, owner: str, qp: Any, lifted: LiftedSystem, rows: np.ndarray, S: np.ndarray, R: np.ndarray,
-                 beta: float) -> None:
-        import scipy.sparse as sp
-
+    def __init__(self, owner: str, qp: QuadraticProgramme, lifted: LiftedSystem, rows: np.ndarray, S: np.ndarray,
+                 R: np.ndarray, beta: float) -> None:
         t0 = time.perf_counter()
         N, nu, ny, m = lifted.N, lifted.nu, lifted.ny, rows.size
         GPt = np.empty((N * nu, m))
@@ -156,8 +165,6 @@ class TargetKKT:
         K = 0.5 * (K + K.T)
         eig = np.linalg.eigvalsh(K)
         if not eig.min() > 1e-12 * max(float(eig.max()), np.finfo(float).tiny):
-            from ..exceptions import InfeasibleError
-
             rank = int(np.sum(eig > 1e-12 * max(float(eig.max()), np.finfo(float).tiny)))
             raise InfeasibleError(f"{owner}: the {m} target rows are dependent on the model (G_P has rank {rank}):"
                                   " some targets cannot be set independently by the input; drop a point or a channel")
@@ -173,12 +180,8 @@ class TargetKKT:
             self._Ax = self._Au = None
         self.build_time = time.perf_counter() - t0
 
-    def solve(self, u: np.ndarray, e: np.ndarray) -> Any:
+    def solve(self, u: np.ndarray, e: np.ndarray) -> Solution:
         """The optimum for ``(u_k, e_k)`` (``e`` the error moved to the targets) as a :class:`Solution`."""
-        import scipy.sparse.linalg as spla
-
-        from ..convex import Solution
-
         t0 = time.perf_counter()
         qp, N, nu = self.qp, self._N, self._nu
         a = -np.einsum("nij,nj->ni", self._WiS, u.reshape(N, nu)).ravel()
@@ -193,16 +196,9 @@ class TargetKKT:
             x = spla.spsolve_triangular(self._Ax, -(self._Au @ du), lower=True)
             z = np.concatenate([du, np.atleast_1d(x)])
             g = qp.P @ z + qp.linear(u, e) + fam.A.T @ nu_f
-            nu_eq = spla.spsolve_triangular(sp_csr(self._Ax.T), -g[qp.n_input:], lower=False)
+            nu_eq = spla.spsolve_triangular(sp.csr_matrix(self._Ax.T), -g[qp.n_input:], lower=False)
         wall = time.perf_counter() - t0
         return Solution(qp, u, e, z, nu_eq, mult, "optimal", wall, wall)
-
-
-def sp_csr(M: Any) -> Any:
-    """``M`` as a CSR matrix (the layout ``spsolve_triangular`` takes)."""
-    import scipy.sparse as sp
-
-    return sp.csr_matrix(M)
 
 
 @register
@@ -334,6 +330,10 @@ class PointToPoint(NormOptimal):
         if solver_options is not None and not isinstance(solver_options, Mapping):
             raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
         check_q_filter(owner, q_filter)
+        if not self.constrained and (solver != "auto" or solver_options is not None):
+            raise ArgumentError(f"{owner}: criterion 'norm_optimal' without bounds is one linear (banded KKT) solve;"
+                                " solver and solver_options choose the solver of a constrained programme: leave them"
+                                " at their defaults or give bounds")
         if q_filter is not None and (bounds is not None or rate_bounds is not None):
             raise ArgumentError(f"{owner}: q_filter with bounds: Q(u + du) would leave the set the programme keeps u"
                                 " in; give the bounds or the Q-filter")
@@ -431,7 +431,8 @@ class PointToPoint(NormOptimal):
         self._solver = None
         self._cho = None
         self._L0 = None
-        if energy and self.bounds is None and self.rate_bounds is None and self.solver == "auto":
+        if energy and self.bounds is None and self.rate_bounds is None and self.solver == "auto" \
+                and self.solver_options is None:
             self.method_ = self.backend_ = "kkt"  # equality rows only: one linear KKT system (TargetKKT)
             assert S is not None
             self._solver = TargetKKT(owner, qp, lifted, rows, S, R, beta)
@@ -465,8 +466,6 @@ class PointToPoint(NormOptimal):
         r"""The error against the targets at the selected samples, :math:`\varepsilon = P (y^* - y)`, an
         ``(n_samples, ny)`` array, from a trial's error ``e = y_d - y`` ``(N, ny)``."""
         lifted = self._check_designed("target_error")
-        from .._validation import as_trial_signal
-
         ev = vec(as_trial_signal(f"{type(self).__name__}.target_error", "e", e, lifted.N, lifted.ny))
         if self.offset_ is not None:
             ev = ev + self.offset_
