@@ -617,3 +617,56 @@ def target_errors(histories: Any, samples: Any, targets: Any, title: str | None 
            title=title or "Error at the targets per trial")
     _legend(ax)
     return fig
+
+
+def frf_criterion(frf: Any, H: Any, q_filter: Any = None, plants: Any = None, title: str | None = None) -> Figure:
+    r"""The learning criterion on measured FRF data: :math:`|Q_k (1 - H_k G_k)|` at the measured points with the
+    band over each point's uncertainty disc, :math:`|Q_k|\,\big(|1 - H_k G_k| \pm |H_k| r_k\big)` (the upper edge is
+    the exact worst case for one input, :func:`workbench.stability.frf_criterion_response`; the lower edge is
+    clipped at the axis floor), and the curves of model plants beside it.
+
+    Parameters
+    ----------
+    frf : MeasuredFRF or control.FrequencyResponseData
+    H, q_filter : as :func:`criterion_response`
+    plants : Plant, sequence or mapping label -> Plant, optional
+        Sampled plants (dashed), evaluated on a fine grid over the data's band.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes, log-log where the frequencies are positive: the data points (line 0), the band (a filled
+        area, when the data have a radius), the plants' curves, the unit line.
+    """
+    owner = "plots.frf_criterion"
+    from .frf import MeasuredFRF
+    from .stability import criterion_response as response
+    from .stability import frf_criterion_response
+
+    data = frf if isinstance(frf, MeasuredFRF) else MeasuredFRF.from_control(frf)
+    Hf = _as_filter(owner, H)
+    nominal, worst = frf_criterion_response(data, Hf, q_filter)
+    f = data.omega / (2 * np.pi)
+    fig = _figure((6.0, 3.8))
+    ax = fig.subplots()
+    ax.plot(f, nominal, ".", ms=2, label=f"{data.name} (measured points)")
+    if data.radius is not None:
+        lower = np.maximum(2 * nominal - worst, FLOOR_OF_AXIS)
+        ax.fill_between(f, lower, worst, alpha=0.3, lw=0, label="uncertainty disc")
+    if plants is not None:
+        pairs, _ = _sampled_plants(owner, plants)
+        lo = data.omega[0] if data.omega[0] > 0 else data.omega[1] if data.nw > 1 else data.omega[0]
+        w = np.geomspace(max(lo, 1e-6), data.omega[-1], 2000)
+        for label, p in pairs:
+            ax.plot(w / (2 * np.pi), response(p, Hf, w, q_filter=q_filter), "--", lw=1.2, label=label)
+    ax.axhline(1.0, color="k", lw=0.8, label="1")
+    if np.all(data.omega > 0):
+        ax.set_xscale("log")
+    else:
+        ax.set_xscale("symlog", linthresh=max(float(f[1]) if data.nw > 1 else 1.0, 1e-9))
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=max(FLOOR_OF_AXIS, 0.5 * float(np.min(nominal[nominal > 0])) if np.any(nominal > 0) else 1.0))
+    ax.set(xlabel="f (Hz)", ylabel="|Q (1 - H G)|" if q_filter is not None else "|1 - H G|",
+           title=title or "Learning criterion on measured data")
+    _legend(ax)
+    return fig

@@ -70,6 +70,8 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
           ("basis_functions",), "workbench.studies.basis"),
     Study("point_to_point", "Point-to-point ILC: least input energy through via points and dwell windows",
           ("point_to_point",), "workbench.studies.point_to_point"),
+    Study("measured_frf", "Learning from measured data: the criterion on FRF data, and plants from trials",
+          ("measured_servo",), "workbench.studies.measured_frf"),
 )}
 
 
