@@ -150,11 +150,14 @@ def test_alternation_is_monotone_and_meets_the_band(together, noisy):
     res = together
     v, t = res.values, res.objectives
     assert len(v) >= 3 and res.converged
-    assert np.all(np.diff(v) <= 0.0)  # by construction: each step is feasible at the previous value
-    assert np.all(np.diff(t) <= 1e-6 * t[:-1])  # the solvers' optima: up to their tolerance
-    np.testing.assert_allclose(v, t, rtol=1e-5)  # each iterate's value is its programme's optimum
-    assert v[-1] < 0.8 * v[0]  # Q helps: strictly better than the Q = 1 design of the first step
-    assert [s.kind for s in res.history[:3]] == ["H", "Q", "H"]
+    assert np.all(np.diff(v) <= 1e-12 * v[:-1])  # by construction (each step feasible at the previous value)
+    assert [s.kind for s in res.history[:3]] == ["H0", "Q", "H"]  # H0: the discs ignored, its t nominal
+    assert t[0] <= v[0] and t[0] == pytest.approx(optimal_frf_filter(noisy.with_radius(None), 8, 2).objective,
+                                                  rel=1e-6)
+    assert np.all(np.diff(t[1:]) <= 1e-6 * t[1:-1])  # the solvers' optima: up to their tolerance
+    np.testing.assert_allclose(v[1:], t[1:], rtol=1e-5)  # each iterate's value is its programme's optimum
+    plain = optimal_frf_filter(noisy, 8, 2)  # Q = 1, robust
+    assert v[-1] < 0.8 * plain.objective  # Q helps
     q = res.q_coefficients
     qw = q_of(q, W_LOG)
     band = W_LOG <= 8.0
@@ -209,7 +212,7 @@ def test_stop_band_is_met_or_infeasible(noisy):
     res = optimal_frf_filter(noisy, 8, 2, q_taps=10, band=5.0, stop=(150.0, 0.3))
     qw = q_of(res.q_coefficients, W_LOG)
     assert np.all(np.abs(qw[W_LOG >= 150.0]) <= 0.3 + 1e-9)
-    assert np.all(np.diff(res.values) <= 0.0)
+    assert np.all(np.diff(res.values) <= 1e-12 * res.values[:-1])
     with pytest.raises(InfeasibleError, match="no zero-phase Q with 2 coefficient"):
         optimal_frf_filter(noisy, 8, 2, q_taps=2, band=5.0, band_tol=0.01, stop=(6.0, 0.01))
 

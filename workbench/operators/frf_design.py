@@ -37,7 +37,19 @@ programme in :math:`(q, h)` represents the design. Hence alternation (block-coor
     .. math:: |Q_i - 1| \le \tau \ \ (\omega_i \le \omega_b), \qquad |Q_i| \le 1 \ \ (\text{every } i),
        \qquad [\,|Q_i| \le \ell \ \ (\omega_i \ge \omega_s)\,].
 
-Each step is feasible for the previous iterate's values, so ``t`` is non-increasing; the alternation stops
+    Among the optimal ``Q`` a second LP takes the one with the least :math:`\sum_i |Q_i| c_i` (``t`` kept), so
+    that ``Q`` is not left large where it does not bind ``t``; without it the alternation stalls (the H step
+    bound by points where the discs hold 0 and ``Q`` sits at the level the band sets, the Q step bound by the
+    band).
+
+**Bound H where Q is small.** Where :math:`Q \approx 0` the criterion does not constrain ``H``: give ``hf_bound``
+(e.g. ``(0, b)``: :math:`\|H\| \le b` at every measured point), else ``H`` grows there (taps ~1e3 on the
+two-mass servo's data), the SOCP is badly scaled and its optimum loses digits (3e-3 relative, measured).
+
+It starts from :math:`H_0`, the design for the measured responses without their discs (with the discs and
+:math:`Q = 1` every point whose disc holds 0, :math:`r_i \ge |G_i|`, forces :math:`t \ge 1` whatever ``H``, and
+the min-max would leave ``H`` undetermined). From there each step is feasible for the previous iterate's
+values, so ``t`` is non-increasing; the alternation stops
 when it decreases by less than ``tol`` times itself. It finds a stationary point of the alternation, not
 necessarily the global optimum of the bilinear problem.
 
@@ -57,6 +69,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..convex import SOCPCertificate, check_status
 from ..exceptions import (
@@ -91,6 +104,9 @@ BAND_TOL = 0.02
 N_ITER = 20
 #: Stop when ``t`` decreases by less than this times ``t`` over one alternation.
 ALT_TOL = 1e-4
+#: A step is kept if the iterate's value exceeds the previous by at most this (relative): rounding of the numpy
+#: evaluation, so that a step with the same optimum but a better-shaped Q (the second LP) is not refused.
+VALUE_RTOL = 1e-12
 #: ``scipy.optimize.linprog``'s status codes in cvxpy's vocabulary.
 _HIGHS_STATUS = {0: "optimal", 1: "user_limit", 2: "infeasible", 3: "unbounded", 4: "solver_error"}
 
@@ -105,12 +121,14 @@ class AlternationStep:
     Attributes
     ----------
     kind : str
-        ``"H"`` (SOCP in the taps of ``H``, ``Q`` fixed) or ``"Q"`` (linear programme in ``Q``'s taps, ``H`` fixed).
+        ``"H"`` (SOCP in the taps of ``H``, ``Q`` fixed), ``"Q"`` (linear programme in ``Q``'s taps, ``H`` fixed)
+        or ``"H0"`` (the start with a designed ``Q``: ``H`` for the measured responses without their discs;
+        its ``objective`` is that nominal optimum, its ``value`` the robust one).
     objective : float
         The step's programme's optimum ``t`` as the solver returned it.
     value : float
         :math:`\\max_i |Q_i|(|1 - H_i G_i| + r_i \\|H_i\\|)` of the iterate after the step, by numpy: non-increasing
-        along the history.
+        along the history (up to ``VALUE_RTOL``).
     accepted : bool
         False when the solver's answer was worse than the previous iterate by its tolerance and the previous
         iterate was kept.
@@ -188,7 +206,7 @@ class FRFDesignResult:
 
     @property
     def values(self) -> np.ndarray:
-        """The iterate's value after every step of :attr:`history` (non-increasing)."""
+        """The iterate's value after every step of :attr:`history` (non-increasing up to ``VALUE_RTOL``)."""
         return np.array([s.value for s in self.history])
 
 
@@ -339,6 +357,23 @@ def _q_step(c: np.ndarray, C: np.ndarray, band: np.ndarray, band_tol: float, sto
         dual_feasibility=float(max(0.0, -z.min())) / max(1.0, np.abs(z).max()),
         complementarity=float(np.sum(np.abs(z * s))) / scale, duality_gap=abs(obj + float(b @ z)) / scale,
         objective=obj, dual_objective=-float(b @ z), stationarity_parts=parts)
+    # Second LP: among the Q with t <= t*, the least sum_i |Q_i| c_i (over y = (t, q, s), s_i >= |c_i Q_i|), so
+    # that Q is not left large where it does not bind t: else the alternation stalls at the level the band
+    # sets, with Q at that level where the discs hold 0 and no H step can lower c_i (module docstring).
+    t_star = float(y[0])
+    sl = -sp.eye(m, format="csr")
+    A2 = sp.vstack([sp.hstack([sp.csr_matrix(A), sp.csr_matrix((A.shape[0], m))]),
+                    sp.hstack([sp.csr_matrix(np.hstack([zero, cC])), sl]),
+                    sp.hstack([sp.csr_matrix(np.hstack([zero, -cC])), sl])], format="csr")
+    b2 = np.concatenate([b, np.zeros(2 * m)])
+    cost2 = np.concatenate([np.zeros(1 + n_q), np.ones(m)])
+    bounds = [(None, t_star)] + [(None, None)] * n_q + [(0.0, None)] * m
+    t0 = time.perf_counter()
+    sol2 = linprog(cost2, A_ub=A2, b_ub=b2, bounds=bounds, method="highs")
+    seconds += time.perf_counter() - t0
+    if sol2.status == 0 and float(np.max(np.abs(cC @ sol2.x[1:1 + n_q]))) <= t_star:
+        y = np.asarray(sol2.x[:1 + n_q], dtype=float)
+        y[0] = t_star
     return status, y, cert, seconds
 
 
@@ -480,32 +515,38 @@ def optimal_frf_filter(
 
     # Each step starts from a point feasible for its programme at the previous value, so in exact arithmetic
     # the value never rises; a solver's answer may exceed it by its tolerance (~1e-7 relative): then the step
-    # keeps the previous iterate (``accepted=False``), so the recorded values are non-increasing exactly.
+    # keeps the previous iterate (``accepted=False``), so the recorded values rise by at most VALUE_RTOL.
+    # The start (Q designed): H0 designed on the measured responses WITHOUT the discs. The robust H step at
+    # Q = 1 is useless wherever a disc holds 0 (r_i >= |G_i|, e.g. noise-dominated high frequencies): there
+    # |1 - H (G_i + delta)| >= 1 for every H, so t >= 1 and the min-max leaves H undetermined (often 0),
+    # and the Q step for H = 0 (c = 1 everywhere) returns a flat Q = 1 - band_tol: a stationary point.
     converged, value, x, H = K == 0, np.inf, np.zeros(ny * n_taps), None
-    for _ in range(n_iter):
+    for it in range(n_iter):
         qw = q_weight()
-        W = None if not robust else (r if qw is None else qw * r)
+        disc = robust and not (K > 0 and it == 0)
+        W = None if not disc else (r if qw is None else qw * r)
         socp = _GridSOCP([A], E, scale, real, W, hf_idx, None if hf_bound is None else hf_bound[1],
-                         weight=qw, slack_maps=[Hmaps] if robust else None)
+                         weight=qw, slack_maps=[Hmaps] if disc else None)
         status, yv, duals, sec, _, _ = _solve_exchange(socp, hf_idx, bool(exchange), solver, options, owner)
         solve_time += sec
         cert = _kkt(socp.cost, yv, socp.cones, duals, socp.slices)
         check_status(owner, status, solver, "SOCP of the H step", certificate=cert)
         x_new = yv[socp.slices["taps"]]
         v_new = float(np.max(values(x_new, qw)))
-        accepted = H is None or v_new <= value
+        accepted = H is None or v_new <= value * (1 + VALUE_RTOL)
         if accepted:
             x, value = x_new, v_new
             H = LearningFilter.from_fir((x * scale).reshape(ny, n_taps), lead=n_nc, dt=dt,
                                         name=f"FRF-designed FIR ({n_nc} + {n_c} taps)")
-        history.append(AlternationStep("H", float(yv[0]), value, accepted, H, current_q(), status, cert))
+        history.append(AlternationStep("H" if disc or not robust else "H0", float(yv[0]), value, accepted, H,
+                                       current_q(), status, cert))
         if K == 0:
             break
         status, y, cert, sec = _q_step(values(x, None), C, band_idx, band_tol, stop_idx, stop_level, owner)
         solve_time += sec
         _q_status(owner, status, cert, K)
         v_new = float(np.max(values(x, np.abs(C @ y[1:]))))
-        accepted = v_new <= value
+        accepted = v_new <= value * (1 + VALUE_RTOL)
         if accepted:
             q_coef, value = y[1:], v_new
         history.append(AlternationStep("Q", float(y[0]), value, accepted, H, current_q(), status, cert))
