@@ -2,7 +2,8 @@
 
 The metadata lives in ``pyproject.toml``; this file only extends ``build_py`` so that
 ``problems/*.toml`` and ``problems/README.md`` (the source, at the top of the repository) are copied
-into ``workbench/_problems/`` of the build. ``workbench._resources.problems_dir`` reads that copy in
+into ``workbench/_problems/`` of the build, and the data files the problems name (``problems/data/*.csv``,
+``*.npz``, read through ``[measured]``) into ``workbench/_problems/data/``. ``workbench._resources.problems_dir`` reads that copy in
 an installed wheel and the source in the clone. Editable installs copy nothing (they read the source).
 """
 
@@ -28,6 +29,13 @@ def _problem_files() -> list[Path]:
     return [*files, *extra]
 
 
+def _data_files() -> list[Path]:
+    """The measured data beside the problem files: ``problems/data/*.csv`` and ``*.npz`` (their generating script
+    stays in the repository)."""
+    src = _ROOT / "problems" / "data"
+    return sorted([*src.glob("*.csv"), *src.glob("*.npz")])
+
+
 class build_py(_build_py):
     """``build_py`` that also copies the problem files into ``workbench/_problems/``."""
 
@@ -39,12 +47,17 @@ class build_py(_build_py):
         self.mkpath(str(target))
         for src in _problem_files():
             self.copy_file(str(src), str(target / src.name))
+        if _data_files():
+            self.mkpath(str(target / "data"))
+        for src in _data_files():
+            self.copy_file(str(src), str(target / "data" / src.name))
 
     def get_outputs(self, include_bytecode: bool = True) -> list[str]:
         outputs = super().get_outputs(include_bytecode)
         if getattr(self, "editable_mode", False):
             return outputs
-        return [*outputs, *(str(Path(self.build_lib) / _TARGET / p.name) for p in _problem_files())]
+        return [*outputs, *(str(Path(self.build_lib) / _TARGET / p.name) for p in _problem_files()),
+                *(str(Path(self.build_lib) / _TARGET / "data" / p.name) for p in _data_files())]
 
 
 setup(cmdclass={"build_py": build_py})

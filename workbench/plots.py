@@ -635,8 +635,8 @@ def frf_criterion(frf: Any, H: Any, q_filter: Any = None, plants: Any = None, ti
     Returns
     -------
     matplotlib.figure.Figure
-        One axes, log-log where the frequencies are positive: the data points (line 0), the band (a filled
-        area, when the data have a radius), the plants' curves, the unit line.
+        One axes, log-log: the data points at positive frequencies (line 0; a point at 0 Hz has no place on
+        the log axis), the band (a filled area, when the data have a radius), the plants' curves, the unit line.
     """
     owner = "plots.frf_criterion"
     from .frf import MeasuredFRF
@@ -646,7 +646,10 @@ def frf_criterion(frf: Any, H: Any, q_filter: Any = None, plants: Any = None, ti
     data = frf if isinstance(frf, MeasuredFRF) else MeasuredFRF.from_control(frf)
     Hf = _as_filter(owner, H)
     nominal, worst = frf_criterion_response(data, Hf, q_filter)
-    f = data.omega / (2 * np.pi)
+    keep = data.omega > 0
+    if not keep.any():
+        raise ArgumentError(f"{owner}: the data have no positive frequency to draw on a log axis")
+    f, nominal, worst = data.omega[keep] / (2 * np.pi), nominal[keep], worst[keep]
     fig = _figure((6.0, 3.8))
     ax = fig.subplots()
     ax.plot(f, nominal, ".", ms=2, label=f"{data.name} (measured points)")
@@ -655,17 +658,15 @@ def frf_criterion(frf: Any, H: Any, q_filter: Any = None, plants: Any = None, ti
         ax.fill_between(f, lower, worst, alpha=0.3, lw=0, label="uncertainty disc")
     if plants is not None:
         pairs, _ = _sampled_plants(owner, plants)
-        lo = data.omega[0] if data.omega[0] > 0 else data.omega[1] if data.nw > 1 else data.omega[0]
-        w = np.geomspace(max(lo, 1e-6), data.omega[-1], 2000)
+        w = np.geomspace(2 * np.pi * f[0], 2 * np.pi * f[-1], 2000)
         for label, p in pairs:
             ax.plot(w / (2 * np.pi), response(p, Hf, w, q_filter=q_filter), "--", lw=1.2, label=label)
     ax.axhline(1.0, color="k", lw=0.8, label="1")
-    if np.all(data.omega > 0):
-        ax.set_xscale("log")
-    else:
-        ax.set_xscale("symlog", linthresh=max(float(f[1]) if data.nw > 1 else 1.0, 1e-9))
+    ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_ylim(bottom=max(FLOOR_OF_AXIS, 0.5 * float(np.min(nominal[nominal > 0])) if np.any(nominal > 0) else 1.0))
+    positive = nominal[nominal > 0]
+    ax.set_ylim(bottom=max(FLOOR_OF_AXIS, 0.5 * float(positive.min()) if positive.size else FLOOR_OF_AXIS),
+                top=2.0 * max(1.0, float(worst.max())))
     ax.set(xlabel="f (Hz)", ylabel="|Q (1 - H G)|" if q_filter is not None else "|1 - H G|",
            title=title or "Learning criterion on measured data")
     _legend(ax)

@@ -188,6 +188,10 @@ def test_wheel_carries_the_problem_files_and_py_typed(wheel):
         names = set(z.namelist())
         for p in [*PROBLEMS, ROOT / "problems" / "README.md", ROOT / "problems" / "schema.json"]:
             assert z.read(f"workbench/_problems/{p.name}") == p.read_bytes(), p.name
+        data = sorted([*(ROOT / "problems" / "data").glob("*.csv"), *(ROOT / "problems" / "data").glob("*.npz")])
+        assert data  # the [measured] files of measured_servo.toml
+        for p in data:
+            assert z.read(f"workbench/_problems/data/{p.name}") == p.read_bytes(), p.name
         assert "workbench/py.typed" in names
         (meta,) = [n for n in names if n.endswith(".dist-info/METADATA")]
         fields = dict(line.split(": ", 1) for line in z.read(meta).decode().splitlines() if ": " in line)

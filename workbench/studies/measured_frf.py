@@ -132,7 +132,7 @@ def build_report(out_root: Path | str | None = None, problem: Problem | str | Pa
     inside, nw, worst_ratio = _coverage(st)
     rep.section("Problem and assumptions", f"""
 The machine: the two-mass servo of `two_mass_servo.toml` with the heavier load, in its PID loop at
-T = {T * 1e3:g} ms, learning at the reference (`{md_code(prob.path.name)}`). The law is
+T = {T * 1e3:g} ms, learning at the reference ({md_code(prob.path.name)}). The law is
 u_(k+1) = Q (u_k + H e_k) with H = {float(s['p']):g} z (P-type, one sample of lead) and a zero-phase Butterworth Q,
 order {int(s['q_order'])}, {float(s['q_cutoff']):g} Hz.
 
@@ -185,8 +185,9 @@ steepest part of the curve (the resonance); a sparse grid gives an honest, large
     Gm = st["machine"].frequency_response(w)[:, 0, 0]
     id_err = np.abs(_fir_response(ident, w) - Gm)
     m = prob.spec.measured
+    peak = float(np.max(np.abs(Gm)))
     rep.numbers["identified"] = {"structure": m.structure, "n": m.n, "max_error": float(id_err.max()),
-                                 "max_relative_error": float(np.max(id_err / np.abs(Gm)))}
+                                 "max_error_over_peak": float(id_err.max()) / peak}
     rep.section("Plants from the recorded trials", f"""
 The recorded experiment: {int(s['periods'])} periods of {int(s['period'])} samples of a random-phase multisine
 (RMS {float(s['input_std']):g} rad) into the loop from rest, the load angle with white noise of {float(s['output_noise']):g} rad.
@@ -196,8 +197,8 @@ The recorded experiment: {int(s['periods'])} periods of {int(s['period'])} sampl
   {et.radius.max():.3g}; the machine lies inside {int(np.sum(et_err <= et.radius))} of the {et.nw} discs (a
   statistical radius, not a hard bound). The criterion on it is in the table above.
 - **Identified FIR** (`structure = "{m.structure}"`, {m.n} taps, least squares on the whole record from rest):
-  largest error of its response against the machine on 1024 frequencies {id_err.max():.3g} (relative
-  {float(np.max(id_err / np.abs(Gm))):.3g}); the tail of the loop's impulse response beyond the taps and the noise
+  largest error of its response against the machine on 1024 frequencies {id_err.max():.3g}
+  ({id_err.max() / peak:.3g} of the peak |G| = {peak:.4g}); the tail of the loop's impulse response beyond the taps and the noise
   make it. An ARX model of the loop is not used: its slowest poles lie at 0.994, and the equation error of ARX
   turns encoder noise into a large bias there.
 """)
