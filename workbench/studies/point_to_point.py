@@ -205,8 +205,13 @@ feed-forward energy of NOILC on the full trajectory (its target error after {n} 
 rad, NOILC's {no_u['target_error'][-1]:.2g} rad). Within the bounds (largest unbounded input:
 {max(r['max_input'][-1] for r in res['runs'] if not r['bounded']):.3g} N m) the least-energy law still meets the
 targets ({e_b['target_error'][-1]:.2g} rad after {n} trials), while NOILC, which must also follow the trajectory
-between the points, stalls at {no_b['target_error'][-1]:.2g} rad: the bound spends its torque on samples the task
-does not prescribe. Every law's solves are checked by our own KKT residuals (the last solve's are in the table).
+between the points, stalls at {no_b['target_error'][-1]:.2g} rad: within the bounds it trades the target samples
+against the rest of the trajectory. Every law's solves are checked by our own KKT residuals (the last solve's are
+in the table).
+
+The bounded least-energy run ends with {e_b['energy'][-1]:.4g} of energy, the unbounded one with
+{e_u['energy'][-1]:.4g}: each update is the least energy on the model, corrected by the measured error, so on the
+true machine neither limit is the least-energy input that meets the targets there, and the two limits differ.
 """)
     best = e_b["history"]
     fig = wb.plots.tracking(best, trial=[1, 2, -1], output=0, title="Point-to-point, least energy, bounded")
@@ -215,12 +220,15 @@ does not prescribe. Every law's solves are checked by our own KKT residuals (the
     t = best.t
     first = t < st["windows"][0][0]
     swing = float(best.y[-1, first, 0].min())
+    step_p2p = float(np.abs(np.diff(best.u[-1], axis=0)).max())
+    step_no = float(np.abs(np.diff(no_b["history"].u[-1], axis=0)).max())
     rep.section("The least-energy motion", f"""
 The least-energy input does not follow the quintic trajectory: in the last trial the load first swings back to
 {swing:.3g} rad before the first window. With the PID holding its reference at rest, the cheapest feed-forward is a
 combination of the loop's own (time-reversed) responses from the target samples (`u = G_P^T lambda` unbounded),
 and nothing but the targets constrains the motion between them. A task that cares about the path between the
-points needs more points or windows.
+points needs more points or windows. The largest step of the input between samples is {step_p2p:.3g} N m
+(NOILC's: {step_no:.3g} N m; both bounded, last trial); `rate_bounds` limit it for either law.
 """)
     rep.figure("tracking", fig, "Load angle on the true machine (trials 1, 2 and the last) with the targets marked (x);"
                " the NOILC reference (grey) is shown for comparison only: this law does not track it")
@@ -240,8 +248,8 @@ For the point-to-point laws the map is that of the target error alone, `eps_(k+1
 {rows_check[0]['tolerance']:g} of 1 (`workbench.verdict`). A radius this close to 1 is a mode that the law
 barely corrects per trial (the slow tail of the norm-optimal laws in the first figure), not a divergence.
 The least-energy map is far from normal (its induced norm {rows_check[0]['induced_norm']:.3g} against its
-radius {rows_check[0]['spectral_radius']:.3g}): some target errors grow in a trial before they decay; the run's
-{"fell in every trial" if monotone else "grew in some trial"} (the first figure).
+radius {rows_check[0]['spectral_radius']:.3g}): some target errors grow in a trial before they decay; this run's
+target error {"fell in every trial" if monotone else "grew in some trial"} (the first figure).
 """)
     rep.numbers["setup"] = {"T": st["T"], "N": st["N"], "points": st["points"], "windows": st["windows"],
                             "targets": st["targets"], "bounds": [lo, hi], "samples": res["samples"],
