@@ -353,3 +353,47 @@ def test_frf_from_periodic_trials_matches_the_plant():
     noisy = frf_from_trials(u[keep], y[keep] + rng.normal(scale=0.01, size=y[keep].size), DT, P)
     err = np.abs(noisy.response - G.frequency_response(est.omega))[:, 0, 0]
     assert np.mean(err <= noisy.radius) > 0.9  # a 3-standard-error radius covers nearly every bin
+
+
+# --------------------------------------------------------------------------- problem files name data files
+def _problem_text(frf: str) -> str:
+    return (f'[problem]\nname = "p"\n[measured]\nfrf = "{frf}"\n[sources]\n')
+
+
+def test_problem_measured_table_resolves_inside_its_folder(tmp_path):
+    from workbench.problems import load_problem
+
+    folder = tmp_path / "probs"
+    (folder / "data").mkdir(parents=True)
+    (folder / "data" / "g.csv").write_text(GOOD)
+    (folder / "ok.toml").write_text(_problem_text("data/g.csv"))
+    frf = load_problem(folder / "ok.toml").measured_frf()
+    assert frf.nw == 2 and frf.dt == 0.001 and np.array_equal(frf.radius, [0.1, 0.1])
+    (tmp_path / "outside.csv").write_text(GOOD)
+    os.symlink(tmp_path / "outside.csv", folder / "data" / "link.csv")
+    for name, bad in (("up", "../outside.csv"), ("abs", str(tmp_path / "outside.csv")), ("link", "data/link.csv")):
+        (folder / f"{name}.toml").write_text(_problem_text(bad))
+        with pytest.raises(ProblemError, match=r"\[measured\] frf.*(outside|absolute)"):
+            load_problem(folder / f"{name}.toml")
+    (folder / "fir.toml").write_text('[problem]\nname = "p"\n[measured]\ntrials = "t.npz"\nstructure = "fir"\n'
+                                     '[sources]\n')
+    with pytest.raises(ProblemError, match="needs n"):
+        load_problem(folder / "fir.toml")
+
+
+def test_shipped_measured_servo_data_cover_the_machine():
+    """The synthetic data of problems/measured_servo.toml: the machine (its [true_plant] in the PID loop) lies in
+    every disc, and the certified value on the data is at least the machine's exact one (AB13DD)."""
+    from workbench.problems import load_problem
+
+    prob = load_problem("measured_servo")
+    frf = prob.measured_frf()
+    machine = prob.true_plants(frf.dt)[0]
+    err = np.abs(frf.response - machine.frequency_response(frf.omega))[:, 0, 0]
+    assert np.all(err <= frf.radius)
+    H, q = LearningFilter.from_fir([0.5], 1, frf.dt), {"cutoff": 20.0, "order": 2, "zero_phase": True}
+    on_data = learning_criterion(frf, H, q_filter=q)
+    exact = learning_criterion(machine, H, q_filter=q).value
+    assert on_data.sampled_max - 1e-12 <= on_data.value and exact <= on_data.value
+    u, y, dt = prob.measured_trials()
+    assert u.shape == y.shape == (1, 8000) and dt == frf.dt
