@@ -72,6 +72,8 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
           ("point_to_point",), "workbench.studies.point_to_point"),
     Study("measured_frf", "Learning from measured data: the criterion on FRF data, and plants from trials",
           ("measured_servo",), "workbench.studies.measured_frf"),
+    Study("robust", "Robust certificates: the two-mass servo over a box of load inertia and belt stiffness",
+          ("robust_servo",), "workbench.studies.robust"),
 )}
 
 
