@@ -553,9 +553,10 @@ def _learning_criterion_frf(G, H, method: str, q_filter, safety: float, lipschit
     disc = "within the measured disc of radius r at each point" if frf.radius is not None else \
         "equal to the data at each point (no radius given)"
     what = "|Q(1 - HG)|" if Q is not None else ("|1 - HG|" if form != "mimo" else "sigma_max(I - GH)")
-    assumption = (f"the plant is stable, its response is {disc}, and the worst case of {what} over the discs is"
-                  f" Lipschitz in omega on [0, pi/T] with constant L = {L:.6g} s/rad ({how}), also below the first"
-                  " and above the last measured frequency")
+    worst = f"the worst case of {what} over the discs" if frf.radius is not None else what
+    assumption = (f"the plant is stable, its response is {disc}, and {worst} is Lipschitz in omega on [0, pi/T]"
+                  f" with constant L = {L:.6g} s/rad ({how}), also below the first and above the last measured"
+                  " frequency")
     return CriterionResult(value=bound, frequency=float(w[k]), satisfied=_below(bound), form=form, method="frf",
                            q_filtered=Q is not None, sampled_max=float(f[k]), between_points_bound=bound,
                            lipschitz=L, assumption=assumption)
