@@ -39,6 +39,7 @@ lifted_criteria       spectral radius and induced norm of the lifted trial-to-tr
 q_floor               the limit error of a law with a Q-filter (nonzero when Q != 1)
 kim_bien_conditions   Kim and Bien's ||I - Gamma C B|| < 1 and the two-trial recursion
 Verdict, MARGIN       converges | marginal | fails, within MARGIN of 1 (``verdict``), with the reason
+robust_criterion      the worst case over a model set (members, FRF discs, a ParametricPlantSet box) (``robust``)
 
 Running trials (``simulation``)
 -------------------------------
@@ -103,6 +104,7 @@ _LAZY = {
     # stability and trials
     "kim_bien_conditions": "stability", "learning_criterion": "stability", "lifted_criteria": "stability",
     "q_floor": "stability",
+    "robust_criterion": "robust", "RobustCertificate": "robust", "ParametricPlantSet": "robust",
     "History": "simulation", "run_trials": "simulation",
     # errors and warnings
     "DimensionError": "exceptions", "ImproperError": "exceptions", "InaccurateSolutionWarning": "exceptions",
@@ -168,6 +170,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         register,
     )
     from .plants import Plant, PlantZeros, as_plant
+    from .robust import ParametricPlantSet, RobustCertificate, robust_criterion
     from .simulation import History, run_trials
     from .stability import kim_bien_conditions, learning_criterion, lifted_criteria, q_floor
     from .verdict import MARGIN, Verdict
@@ -177,6 +180,7 @@ __all__ = [
     "NonlinearPlant", "NonlinearTrial",
     "ClosedLoop", "PID", "as_plant",
     "MeasuredFRF", "load_frf",
+    "ParametricPlantSet", "RobustCertificate", "robust_criterion",
     "Gradient", "ModelFree", "QFilterSpec", "q_floor",
     "BezoutOperator", "FilterOperator", "OperatorTags", "OptimalBezoutOperator", "PositionInverse",
     "PseudoInverseOperator", "all_operators", "register",
