@@ -397,3 +397,24 @@ def test_shipped_measured_servo_data_cover_the_machine():
     assert on_data.sampled_max - 1e-12 <= on_data.value and exact <= on_data.value
     u, y, dt = prob.measured_trials()
     assert u.shape == y.shape == (1, 8000) and dt == frf.dt
+
+
+def test_shipped_data_are_what_the_script_makes(tmp_path):
+    """problems/data/make_measured_servo.py reproduces the shipped files bit for bit (seeded): the data, the
+    script and the numbers of [measured_servo] agree."""
+    import importlib.util
+    from pathlib import Path
+
+    data = Path(__file__).resolve().parents[2] / "problems" / "data"
+    spec = importlib.util.spec_from_file_location("make_measured_servo", data / "make_measured_servo.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for made in mod.make(out=tmp_path):
+        shipped = data / made.name
+        if made.suffix == ".csv":
+            assert made.read_bytes() == shipped.read_bytes(), made.name
+        else:  # an npz is a zip: compare the arrays (y to rounding: the simulation is compiled or NumPy)
+            with np.load(made) as a, np.load(shipped) as b:
+                assert sorted(a.files) == sorted(b.files)
+                assert np.array_equal(a["u"], b["u"]) and a["dt"] == b["dt"]
+                np.testing.assert_allclose(a["y"], b["y"], rtol=0, atol=1e-12)
