@@ -3,8 +3,9 @@
 The metadata lives in ``pyproject.toml``; this file only extends ``build_py`` so that
 ``problems/*.toml`` and ``problems/README.md`` (the source, at the top of the repository) are copied
 into ``workbench/_problems/`` of the build, and the data files the problems name (``problems/data/*.csv``,
-``*.npz``, read through ``[measured]``) into ``workbench/_problems/data/``. ``workbench._resources.problems_dir`` reads that copy in
-an installed wheel and the source in the clone. Editable installs copy nothing (they read the source).
+``*.npz``, read through ``[measured]``) into ``workbench/_problems/data/``.
+``workbench._resources.problems_dir`` reads that copy in an installed wheel and the source in the clone.
+Editable installs copy nothing (they read the source).
 """
 
 from pathlib import Path
