@@ -253,3 +253,42 @@ def test_frf_discs_against_random_plants_inside_the_discs():
     for p in plants:
         assert wb.learning_criterion(p, H).value <= cert.value
     assert cert.value >= cert.sampled_max and "disc" in cert.assumption
+
+
+# ---------------------------------------------------------------------------- the study (problems/robust_servo.toml)
+@pytest.fixture(scope="module")
+def servo():
+    from workbench.problems import load_problem
+
+    return load_problem("robust_servo")
+
+
+def test_study_servo_is_the_two_mass_servo_loop(servo):
+    """servo_plant(Jl, k) at the heavier load of problems/two_mass_servo.toml is that file's true plant in its PID
+    loop (the matrices written out there, through the problem's own ClosedLoop): the same response at 50 points."""
+    from workbench.problems import load_problem
+    from workbench.studies.robust import servo_plant
+
+    tm = load_problem("two_mass_servo")
+    true = tm.verification_plants(1e-3)[0].plant
+    mine = servo_plant(servo, tm.get("two_mass.Jl_true"), tm.get("two_mass.k"))
+    w = np.linspace(1.0, np.pi / 1e-3 * 0.99, 50)
+    np.testing.assert_allclose(mine.frequency_response(w), true.frequency_response(w), rtol=1e-9, atol=1e-12)
+
+
+def test_study_p_type_certificate_bounds_a_brute_force_of_the_box(servo):
+    """The P-type filter's certificate over the problem's (Jl, k) box against an 8 x 8 brute force of exact
+    H-infinity norms: max <= value, value - max <= gap + the grid's resolution (the B&B's best sample exceeds
+    no grid point by more than what an 8 x 8 grid misses; stated: 0.01)."""
+    from workbench.studies.robust import brute_force, plant_set
+
+    pset = plant_set(servo)
+    G0 = pset.plant(Jl=servo.get("servo.Jl"), k=servo.get("servo.k"))
+    op = wb.PType(gain=servo.get("ptype.gain"),
+                  q_filter={"cutoff": servo.get("ptype.q_cutoff"), "order": servo.get("ptype.q_order"),
+                            "zero_phase": True}).design(wb.lift(G0, 50))
+    cert = robust_criterion(pset, op.filter_, q_filter=op.q_filter_)
+    bf = brute_force(pset, op, 8)
+    assert bf["max"] <= cert.value + 1e-12
+    assert cert.value - bf["max"] <= pset.gap + 0.01
+    assert cert.state == ("converges" if cert.value < 1 - MARGIN else "marginal")
