@@ -292,3 +292,19 @@ def test_study_p_type_certificate_bounds_a_brute_force_of_the_box(servo):
     assert bf["max"] <= cert.value + 1e-12
     assert cert.value - bf["max"] <= pset.gap + 0.01
     assert cert.state == ("converges" if cert.value < 1 - MARGIN else "marginal")
+
+
+@pytest.mark.slow
+def test_study_report_certificates_bound_their_brute_force(tmp_path):
+    """The whole report (minutes: every design's certificate with the lifted maps, 30 x 30 and 8 x 8 brute forces):
+    every brute-force maximum is <= its certificate, within the certificate's gap plus the grid's resolution."""
+    from workbench.studies.robust import build_report
+
+    out = build_report(tmp_path)
+    numbers = json.loads((out / "numbers.json").read_text())
+    for name, cert in numbers["certificates"].items():
+        bf = numbers["brute_force"][name]
+        if bf["criterion"] is not None and cert["criterion"] != "induced norm":
+            assert bf["criterion"] <= cert["value"] + 1e-12 and cert["value"] - bf["criterion"] <= 0.05, name
+        assert bf["induced_norm"] <= cert["induced_norm"] + 1e-12, name
+    assert "Brute-force check" in (out / "report.md").read_text().replace("\\-", "-")

@@ -157,7 +157,7 @@ def figure_criterion_map(maps: dict[str, dict[str, Any]], certs: dict[str, Robus
         if isinstance(w, dict):
             ax.plot(w["Jl"] * 1e3, w["k"], "rx", ms=10, mew=2)
         fig.colorbar(cs, ax=ax)
-        ax.set(xlabel="J_l (g m^2 = 1e-3 kg m^2)", ylabel="k (N m / rad)", title=name)
+        ax.set(xlabel="J_l (1e-3 kg m^2)", ylabel="k (N m / rad)", title=name)
     return fig
 
 
@@ -255,6 +255,7 @@ parameters, so the vertices alone are not claimed to decide.
                 " through the pipeline's own check): its maximum must not exceed the certificate's bound"
                 f" ({'it does not, for every design' if ok else 'VIOLATED: see the table'}).\n\n"
                 + markdown_table(["design", "quantity", "grid", "brute-force max", "at", "certificate", "max <= bound"], brows))
+    rep.section("Findings", _findings(prob, certs, pset))
     rep.figure("criterion_map", figure_criterion_map(crit_maps, certs, "criterion"),
                "sup |Q(1 - HG)| over the box (brute-force grid); x: the certificate's worst point; white: level 1")
     rep.figure("induced_norm_map", figure_criterion_map(norm_maps, certs, "induced_norm"),
@@ -266,6 +267,30 @@ parameters, so the vertices alone are not claimed to decide.
     rep.numbers["brute_force"] = {name: {"criterion": crit_maps[name]["max"] if name in crit_maps else None,
                                          "induced_norm": norm_maps[name]["max"]} for name in laws}
     return rep.write()
+
+
+def _findings(prob: Problem, certs: dict[str, RobustCertificate], pset: ParametricPlantSet) -> str:
+    """The report's findings in words, every number from the certificates."""
+    lines = []
+    corner = [n for n, c in certs.items() if isinstance(c.worst, dict)
+              and all(any(abs(c.worst[p] - e) <= 1e-12 * abs(e) for e in pset.ranges[p]) for p in pset.ranges)]
+    if corner:
+        lines.append(f"- The worst case found lies at a vertex of the box for {', '.join(corner)}: an observation from"
+                     " the samples, not a proof that the vertices decide (the bound covers the whole box).")
+    for n, c in certs.items():
+        if c.state == "converges":
+            lines.append(f"- {n}: certified over the box, {c.criterion} <= {c.value:.4g} (margin {c.margin:.3g}; the"
+                         f" worst member found reaches {c.sampled_max:.4g}, so the bound's slack is {c.bound_error:.3g}).")
+        elif c.state == "fails":
+            lines.append(f"- {n}: a member of the box ({_worst(c.worst)}) reaches {c.criterion} = {c.sampled_max:.4g}"
+                         f" > 1: `fails` is attained by a plant, not an artefact of the bound.")
+        else:
+            lines.append(f"- {n}: marginal, the bound {c.value:.4g} and the worst member found {c.sampled_max:.4g}"
+                         " leave the verdict open within the tolerance.")
+        if c.induced_norm is not None and c.criterion != "induced norm":
+            lines.append(f"  Its worst induced norm over the {c.N}-sample trial: {c.induced_norm:.4g}"
+                         f" ({c.induced_norm_state}).")
+    return "\n".join(lines)
 
 
 def _worst(w: Any) -> str:
