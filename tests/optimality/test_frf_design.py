@@ -280,3 +280,36 @@ def test_bad_input_is_named(noisy):
         optimal_frf_filter(noisy, 0, 0)
     with pytest.raises(ArgumentError, match="not both"):
         FRFFilter(4, 1, q_taps=3, band=5.0, q_filter={"cutoff": 3.0, "order": 2})
+
+
+# --------------------------------------------------------------------------- the study's data path
+
+
+def test_study_measurement_covers_the_true_loop_and_reads_back():
+    from workbench.studies import frf_design as study
+
+    st = study.setup()
+    data, facts = study.measure(st)
+    P = st["true"]  # the true loop's response by the resolvent, written out here
+    z = np.exp(1j * data.omega * P.dt)
+    g = np.array([(P.C @ np.linalg.solve(zi * np.eye(P.nx) - P.A, P.B))[0, 0] + P.D[0, 0] for zi in z])
+    over = np.abs(data.response[:, 0, 0] - g) / data.radius
+    assert np.all(over <= 1.0) and facts["noise_over_radius"] == pytest.approx(over.max(), rel=1e-9)
+    zero = np.flatnonzero(data.radius >= np.abs(data.response[:, 0, 0]))
+    assert facts["disc_holds_zero_from_hz"] == pytest.approx(data.omega[zero[0]] / (2 * np.pi))
+    back, diff = study.round_trip(data)
+    assert diff <= 1e-12 * np.abs(data.response).max()
+    np.testing.assert_allclose(back.response, data.response, rtol=1e-12, atol=0)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::workbench.exceptions.InaccurateSolutionWarning")  # Clarabel's AlmostSolved,
+def test_study_check_certifies_the_data_design_on_the_true_loop():
+    """(an H step of the servo's data ends 'almost solved' with our KKT residual below 1e-7)"""
+    from workbench.studies import frf_design as study
+
+    rows = {r["design"]: r for r in study.check()}
+    together = rows["FRF data, L and Q together"]
+    assert together["criterion_true"] < 1 and together["state"] == "converges"
+    assert together["criterion_data_points"] < 1
+    assert rows["FRF data, Q = 1"]["criterion_data_points"] >= 1 - 1e-6  # discs holding 0: no H certifies

@@ -27,7 +27,7 @@ PERIODS = (0.002, 0.012, 0.030)
 # ---------------------------------------------------------------------------- the registry
 def test_registry_names_order_and_problems():
     assert report_names() == ["kim_bien", "suzuki_stability", "noilc", "suzuki_arm", "wang_chen", "basis_functions",
-                              "point_to_point", "measured_frf", "robust"]
+                              "point_to_point", "measured_frf", "robust", "frf_design"]
     assert all(name == s.name for name, s in STUDIES.items())
     covered = [p for s in STUDIES.values() for p in s.problems]
     assert len(covered) == len(set(covered))  # a problem belongs to one study

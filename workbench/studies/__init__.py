@@ -74,6 +74,8 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
           ("measured_servo",), "workbench.studies.measured_frf"),
     Study("robust", "Robust certificates: the two-mass servo over a box of load inertia and belt stiffness",
           ("robust_servo",), "workbench.studies.robust"),
+    Study("frf_design", "The learning filter from measured FRF data alone, L and Q together", ("frf_design",),
+          "workbench.studies.frf_design"),
 )}
 
 
