@@ -335,11 +335,11 @@ The largest input of the last trial: {runs[t_name]['max_input']:.4g} (FRF data, 
 
 From {trade[0]['band_hz']:g} to {trade[-1]['band_hz']:g} Hz the value on the data {_moves(trade[0]['value'],
 trade[-1]['value'])} ({trade[0]['value']:.4g} to {trade[-1]['value']:.4g}) and the floor {_moves(trade[0]['floor'],
-trade[-1]['floor'])} ({trade[0]['floor']:.3g} to {trade[-1]['floor']:.3g}): `Q` near 1 over more frequencies passes
-more of the reference and leaves `H` fewer frequencies where it may fail to invert the data. In the band the Q
-step puts `Q` between {min(r['q_band_min'] for r in trade):.4g} and {max(r['q_band_max'] for r in trade):.4g}: the
-least `|Q|` the requirement `|Q - 1| <= {st['band_tol']:g}` allows lowers `t`, so the floor is set by `band_tol`
-as much as by the band edge.
+trade[-1]['floor'])} ({trade[0]['floor']:.3g} to {trade[-1]['floor']:.3g}). A wider band keeps `Q` near 1 over more
+frequencies, where `t` then rests on `H` inverting the data. In the band the Q step puts `Q` between
+{min(r['q_band_min'] for r in trade):.4g} and {max(r['q_band_max'] for r in trade):.4g}: the least `|Q|` the
+requirement `|Q - 1| <= {st['band_tol']:g}` allows lowers `t`, so the floor is set by `band_tol` as much as by the
+band edge.
 """)
     if notes:
         rep.section("Warnings", "\n".join(f"- {escape_md(k)}: {md_code(m)}" for k, m in notes))
