@@ -180,7 +180,7 @@ def _trade_row(st: dict[str, Any], data: wb.MeasuredFRF, op: Any) -> dict[str, A
 
 
 def band_trade(st: dict[str, Any], data: wb.MeasuredFRF, designed: Any = None) -> list[dict[str, Any]]:
-    """The trade of the band edge :math:`\omega_b`: per ``frf.band_sweep_hz``, L and Q designed together from the
+    r"""The trade of the band edge :math:`\omega_b`: per ``frf.band_sweep_hz``, L and Q designed together from the
     data (an FRFFilter; ``designed``, the law at ``frf.band_hz``, is reused), the value on the data, the exact
     criterion on the true loop, the range of ``Q`` in the band and the error floor on the true machine's trial
     (:func:`workbench.stability.q_floor`)."""
