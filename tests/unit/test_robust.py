@@ -308,3 +308,18 @@ def test_study_report_certificates_bound_their_brute_force(tmp_path):
             assert bf["criterion"] <= cert["value"] + 1e-12 and cert["value"] - bf["criterion"] <= 0.05, name
         assert bf["induced_norm"] <= cert["induced_norm"] + 1e-12, name
     assert "Brute-force check" in (out / "report.md").read_text().replace("\\-", "-")
+
+
+def test_parametric_induced_norm_bounds_a_brute_force_of_dense_norms():
+    """A designed P-type law (N = 30) over the box a in [0.2, 0.6], b in [0.8, 1.2]: the worst induced norm bound is
+    >= numpy.linalg.norm(I - p G(a, b), 2) on a 15 x 15 grid (each member's own dense lifted matrix), and within
+    the gap plus what a 15 x 15 grid can miss (0.01, the norm's slope times half a grid step is below it here)."""
+    N, p = 30, 0.5
+    op = wb.PType(gain=p).design(wb.lift(first_order(0.4, 1.0), N))
+    pset = ParametricPlantSet(first_order, {"a": (0.2, 0.6), "b": (0.8, 1.2)}, n_samples=4, gap=0.01)
+    cert = robust_criterion(pset, op)
+    brute = max(np.linalg.norm(np.eye(N) - wb.lift(first_order(a, b), N).G * p, 2)
+                for a in np.linspace(0.2, 0.6, 15) for b in np.linspace(0.8, 1.2, 15))
+    assert brute <= cert.induced_norm + 1e-12
+    assert cert.induced_norm - brute <= 0.01 + 0.01
+    assert cert.induced_norm_state == "converges" and cert.N == N
