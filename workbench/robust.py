@@ -111,7 +111,7 @@ class ParametricPlantSet:
     max_evaluations: int = 400
     local_evaluations: int = 30
     name: str = "parametric set"
-    _cache: dict = field(default_factory=dict, repr=False)
+    _cache: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         owner = "ParametricPlantSet"
