@@ -41,7 +41,8 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from .simulation.trials import History
 
 __all__ = [
-    "END_FRACTION", "FLOOR_OF_AXIS", "criterion_response", "error_norms", "html", "inputs", "nyquist", "summary", "tracking",
+    "END_FRACTION", "FLOOR_OF_AXIS", "criterion_response", "error_norms", "frf_criterion", "html", "inputs", "nyquist",
+    "summary", "target_errors", "tracking",
 ]
 
 #: The last fraction of the trial over which :func:`inputs` shows :math:`\max |u_k|` (the "end"): the tail

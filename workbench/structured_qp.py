@@ -47,7 +47,7 @@ INACCURATE_TOLERANCE = 1e-5
 
 
 def bounded_scale(sigma: float, big: float) -> float:
-    """The scale :math:`\sigma` raised (by a power of 2) until the largest finite constraint side ``big`` is at most
+    r"""The scale :math:`\sigma` raised (by a power of 2) until the largest finite constraint side ``big`` is at most
     :data:`SIDE_RATIO` times it. An interior point's duality gap carries sides / sigma times the multipliers: with
     sides 1e9 times the data (a converged error against its bounds) the gap stalls above its tolerance; sides at
     most SIDE_RATIO times sigma keep it solvable (the objective data then >= 1 / SIDE_RATIO of its scale)."""
