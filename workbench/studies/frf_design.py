@@ -212,14 +212,19 @@ def check(problem: Problem | None = None) -> list[dict]:
 
     st = setup(problem)
     data, _ = measure(st)
-    ds = designs(st, data)
+    # A solver's "inaccurate" status (with our KKT check's residual) is a finding of the check, not an error.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", wb.WorkbenchWarning)
+        ds = designs(st, data)
+    notes = "; ".join(sorted({str(w.message) for w in caught if issubclass(w.category, wb.WorkbenchWarning)}))
     rows = []
     for name, H, Q in (("FRF data, L and Q together", ds["together"].L, ds["together"].Q),
                        ("FRF data, Q = 1", ds["plain"].L, None),
                        ("OptimalFilter, nominal model", ds["nominal"].filter, None)):
         c = _criteria(st, data, H, Q)
         rows.append({"design": name, "criterion_data_points": c["data_points"], "criterion_data_bound": c["data_bound"],
-                     "criterion_true": c["true_exact"], "state": classify(c["true_exact"]), "tolerance": MARGIN})
+                     "criterion_true": c["true_exact"], "state": classify(c["true_exact"]), "tolerance": MARGIN,
+                     "warnings": notes})
     return rows
 
 
