@@ -110,3 +110,55 @@ def test_readme_your_own_plant_is_right():
     Gz = np.asarray(true(z)).reshape(-1)
     Fz = np.polyval(b[::-1], 1 / z) / np.polyval(a[::-1], 1 / z)  # F(z) = b(z^-1) / a(z^-1)
     np.testing.assert_allclose(line.get_ydata(), np.abs(Fz) ** 2 * np.abs(1 - p * z * Gz), rtol=1e-6)
+
+
+# ---------------------------------------------------------------- the examples beyond the papers (issue 15)
+def _run_block(marker: str) -> dict:
+    """Run the README's python example that contains ``marker``; its namespace."""
+    ns: dict = {}
+    exec(compile(_block(marker), "README.md", "exec"), ns)
+    return ns
+
+
+def test_readme_measured_frf_example_brackets_the_model():
+    import workbench as wb
+
+    ns = _run_block("wb.load_frf(path)")
+    res, G = ns["res"], ns["G"]
+    w = np.linspace(0.0, np.pi / 0.01, 400001)
+    z = np.exp(1j * w * 0.01)
+    exact = np.max(np.abs(1 - z * 0.1 / (z - 0.9)))           # H = z, G = 0.1 / (z - 0.9), a dense grid
+    worst = exact + 0.01                                      # + |H| r on the disc of radius 0.01 (|H| = 1)
+    assert res.sampled_max <= worst + 1e-9 <= res.value + 1e-9 and res.state == "satisfied"
+    np.testing.assert_allclose(wb.learning_criterion(G, ns["H"]).value, exact, rtol=1e-6)
+
+
+def test_readme_frf_design_example_agrees_with_its_checks():
+    ns = _run_block("wb.optimal_frf_filter(data")
+    both, crit = ns["both"], ns["crit"]
+    np.testing.assert_allclose(crit.sampled_max, both.point_criterion, rtol=1e-6)   # two evaluations of the data
+    assert both.point_criterion < ns["plain"].objective                             # L and Q beat Q = 1
+
+
+def test_readme_robust_example_against_the_closed_form():
+    ns = _run_block("wb.ParametricPlantSet(plant")
+    c = ns["c"]
+    a, b = np.meshgrid(np.linspace(0.2, 0.6, 81), np.linspace(0.8, 1.2, 81))
+    g = 0.5                                                   # sup |1 - g z b / (z - a)| over the unit circle
+    brute = np.maximum(np.abs(1 - g * b - a) / (1 - a), np.abs(1 - g * b + a) / (1 + a)).max()
+    assert brute <= c.value + 1e-9 and c.value - brute <= 0.05
+    assert c.state == "converges"
+
+
+def test_readme_basis_example_learns_the_stage():
+    ns = _run_block("wb.BasisFunctionILC(")
+    m, c, T = 2.0, 5.0, 2e-3
+    np.testing.assert_allclose(ns["law"].theta_, [c, m - c * T / 2, -m * T / 2], rtol=2e-3, atol=2e-5)
+    assert ns["new"].l2_error[0] < 1e-3 * np.linalg.norm(ns["new_move"])
+
+
+def test_readme_point_to_point_example_contracts_by_the_gain_error():
+    ns = _run_block("wb.PointToPoint(")
+    err = ns["err"]
+    np.testing.assert_allclose(err[2:] / err[1:-1], 0.3, rtol=1e-6)      # |1 - 1.3|: the true plant's extra gain
+    assert ns["h"].max_input.max() <= 0.35 + 1e-7
