@@ -257,6 +257,8 @@ def test_bad_constructor_arguments():
         B(Q=0.0)
     with pytest.raises(OutOfRangeError, match="gain"):
         B(gain=0.0)
+    with pytest.raises(OutOfRangeError, match=r"gain must be in \(0, 2\)"):
+        B(gain=2.0)  # |1 - gain| = 1: no contraction on the model
 
 
 def test_bad_designs_are_named(trial):
@@ -268,6 +270,18 @@ def test_bad_designs_are_named(trial):
         wb.BasisFunctionILC(bases=["position", "velocity", "acceleration"]).design(trial, np.full(30, 0.3))
     with pytest.raises(ArgumentError, match="rank deficient"):
         wb.BasisFunctionILC(bases=["velocity", 2.0 * derivative(ref, 1, T)]).design(trial, ref)
+    # the acceleration of a ramp is zero (numpy.polyder of a degree-1 polynomial); its finite differences are
+    # round-off (~1e-12), which the column normalisation would blow up into a coefficient of ~1e14
+    ramp = np.polyval([np.pi, 0.3], t)
+    assert not np.any(np.polyval(np.polyder([np.pi, 0.3], 2), t))
+    with pytest.raises(ArgumentError, match=r"\['acceleration'\] are zero"):
+        wb.BasisFunctionILC(bases=["velocity", "acceleration"], rule="inverse").design(trial, ramp)
+    with pytest.raises(ArgumentError, match=r"\['velocity', 'snap'\] are zero"):
+        wb.BasisFunctionILC(bases=["position", "velocity", "snap"]).design(trial, np.full(30, np.pi))
+    # two columns independent only at 1e-9 (condition ~1e9 of the unit columns): refused, not solved
+    near = derivative(ref, 1, T) + 1e-9 * np.sin(40.0 * t)
+    with pytest.raises(ArgumentError, match="rank deficient"):
+        wb.BasisFunctionILC(bases=["velocity", near]).design(trial, ref)
     with pytest.raises(DimensionError, match="at least 6 samples"):
         wb.BasisFunctionILC(bases=["snap"]).design(wb.lift(trial.plant, 4), ref[:4])
     with pytest.raises(DimensionError, match="bases\\[1\\] is a fixed array of 29"):
@@ -330,3 +344,33 @@ def test_study_extrapolates_on_the_true_machine():
     assert runs["NOILC"]["h2"].l2_error[0] > fb_new  # its input for the old move is worse than none
     assert runs["NOILC"]["h2"].l2_error[-1] < 1e-3 * runs["NOILC"]["h2"].l2_error[0]  # ... until it relearns
     assert [row["verdict"] for row in basis.check()] == ["converges", "converges"]
+
+
+def test_a_refused_retarget_keeps_the_law_and_theta(trial):
+    """retarget to a task the basis cannot describe (a constant: its velocity is zero) raises and leaves theta_,
+    the basis and the design as they were."""
+    t = trial.t_output
+    op = wb.BasisFunctionILC(bases=["velocity", "acceleration"], rule="inverse")
+    wb.run_trials(trial, op, septic(t, 1.0, 0.0, 0.2), n_trials=2)
+    theta, basis, lifted = op.theta_.copy(), op.basis_.copy(), op.lifted_
+    assert np.any(theta != 0)
+    with pytest.raises(ArgumentError, match="are zero"):
+        op.retarget(np.full(30, 0.5))
+    assert op.is_designed and op.lifted_ is lifted
+    np.testing.assert_array_equal(op.theta_, theta)
+    np.testing.assert_array_equal(op.basis_, basis)
+
+
+def test_retarget_feedforward_is_theta_times_the_polynomial_derivatives():
+    """After retarget to a quadratic reference, feedforward() against theta . (polyder of it, of order 1 and 2)
+    from numpy: the finite differences of order n are exact for degree <= n + 1 (module docstring)."""
+    plant = wb.Plant.from_tf([1.0], [1.0, 2.0, 0.0]).discretize(T)
+    short, long = wb.lift(plant, 40), wb.lift(plant, 70)
+    op = wb.BasisFunctionILC(bases=["velocity", "acceleration"], rule="inverse")
+    wb.run_trials(short, op, septic(short.t_output, 1.0, 0.0, 0.3), n_trials=2)
+    theta = op.theta_.copy()
+    quad = [2.0, -1.5, 0.4]
+    t = long.t_output
+    op.retarget(np.polyval(quad, t), lifted=long)
+    want = theta[0] * np.polyval(np.polyder(quad, 1), t) + theta[1] * np.polyval(np.polyder(quad, 2), t)
+    np.testing.assert_allclose(op.feedforward()[:, 0], want, rtol=0, atol=1e-9 * np.abs(want).max())

@@ -36,7 +36,8 @@ simulations and an :math:`O(N n_b^2)` factorisation; each update is :math:`O(N n
 relative degree) and is paired with :math:`u(i)`; the reference the law receives is already on that
 output grid (``lifted.t_output``), so column :math:`j` of :math:`\Psi` at row ``i`` is
 :math:`\psi_j` of the reference at :math:`t = (i + \rho) T`: the reference shifted by the relative degree,
-so that :math:`G \Psi \theta` tracks :math:`r`.
+so that :math:`G \Psi \theta` tracks :math:`r` up to the half-sample shift of a zero-order hold (and, in a
+loop, the controller's :math:`-k_p T/2`), which the learned :math:`\theta` absorbs.
 
 **The derivatives** (:func:`derivative`) are finite differences of the sampled reference, second order
 in :math:`T` at every sample: the central stencil of :math:`2\lceil n/2 \rceil + 1` points in the
@@ -62,12 +63,16 @@ from ..lifted import LiftedSystem
 from .base import LearningOperator
 from .registry import register
 
-__all__ = ["DERIVATIVES", "RULES", "BasisFunctionILC", "derivative", "stencil_weights"]
+__all__ = ["DERIVATIVES", "RANK_TOLERANCE", "RULES", "BasisFunctionILC", "derivative", "stencil_weights"]
 
 #: The named bases: the derivative order of the reference each one is.
 DERIVATIVES = {"position": 0, "velocity": 1, "acceleration": 2, "jerk": 3, "snap": 4}
 #: The parameter-space update rules.
 RULES = ("norm_optimal", "inverse")
+#: The basis (unit columns) and ``G Psi`` are refused as rank deficient when their smallest singular value is
+#: at most this fraction of the largest (:math:`\sqrt\epsilon`: a condition number above ~7e7 leaves the
+#: coefficients with fewer than half the digits of the data).
+RANK_TOLERANCE = math.sqrt(np.finfo(float).eps)
 
 #: A basis function: a name of :data:`DERIVATIVES`, a callable ``f(t, r) -> (N,)`` of the output times and the
 #: reference, or a fixed ``(N,)`` array.
@@ -146,10 +151,11 @@ class BasisFunctionILC(LearningOperator):
         Weight of the parameter change, positive semidefinite; norm-optimal only (``R = 0`` is the
         weighted least-squares step).
     gain : float
-        Learning gain :math:`\gamma > 0` (monotone on the model for :math:`0 < \gamma < 2`).
+        Learning gain, :math:`0 < \gamma < 2` (monotone on the model in that range; refused outside it).
     q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
         The robustness filter of every law, :math:`u_{k+1} = Q(u_k + \Psi \Delta\theta)`; it takes the input out
-        of the span of :math:`\Psi`, so ``theta_`` is then the coefficients before the filter.
+        of the span of :math:`\Psi`, so ``theta_`` is then the coefficients before the filter, and
+        :meth:`feedforward` and :meth:`retarget` apply no filter (:math:`\Psi\theta` as it is).
 
     Attributes set by ``design``
     ----------------------------
@@ -211,6 +217,9 @@ class BasisFunctionILC(LearningOperator):
                             or np.linalg.eigvalsh(0.5 * (r + r.T)).min() < -1e-12 * max(1.0, np.abs(r).max())):
             raise OutOfRangeError(f"{owner}: R must be a symmetric positive semidefinite matrix; got shape {r.shape}")
         self._gain = positive_float(owner, "gain", gain)
+        if not self._gain < 2.0:
+            raise OutOfRangeError(f"{owner}: gain must be in (0, 2) (on the model the error in the span of G Psi"
+                                  f" contracts by |1 - gain| per trial); got {gain}")
         if rule == "inverse" and (np.any(q != 1.0) or np.any(r != 0.0)):
             raise ArgumentError(f"{owner}: Q and R weight the norm-optimal update; rule='inverse' is the unweighted"
                                 " least-squares step (G Psi)^+ e: leave Q = 1 and R = 0, or use rule='norm_optimal'")
@@ -248,16 +257,32 @@ class BasisFunctionILC(LearningOperator):
                 names.append(f"bases[{j}]")
         return np.column_stack(cols), names
 
+    def _zero_floor(self, lifted: LiftedSystem, reference: np.ndarray | None, N: int) -> np.ndarray:
+        r"""Per column, the 2-norm below which it is round-off: for a derivative of order :math:`n`,
+        :math:`10^3 \epsilon \sqrt N \max|r| \max_w \sum_k |w_k|` (the largest stencil of :func:`derivative`,
+        :math:`\sim 2^n / T^n`); 0 for the position, callables and arrays (then only an exact zero is refused)."""
+        floor = np.zeros(len(self.bases))
+        for j, b in enumerate(self.bases):
+            order = DERIVATIVES.get(b, 0) if isinstance(b, str) else 0
+            if order and reference is not None:
+                width, h = order + 2, (order + 1) // 2
+                stencils = [np.arange(-h, h + 1), *(np.arange(width) - i for i in range(width))]
+                wsum = max(float(np.abs(stencil_weights(o, order, lifted.dt)).sum()) for o in stencils)
+                floor[j] = 1e3 * np.finfo(float).eps * math.sqrt(N) * float(np.abs(reference[:, 0]).max()) * wsum
+        return floor
+
     def _design(self, lifted: LiftedSystem, reference: np.ndarray | None) -> None:
         r"""Build :math:`\Psi`, :math:`G\Psi` (by simulation) and the parameter map :math:`M`."""
         owner = f"{type(self).__name__}.design"
         Psi, names = self._basis(owner, lifted, reference)
         N, nb = Psi.shape
         scale = np.linalg.norm(Psi, axis=0)
-        zero = [names[j] for j in range(nb) if scale[j] == 0.0]
+        floor = self._zero_floor(lifted, reference, N)
+        zero = [names[j] for j in range(nb) if scale[j] <= floor[j]]
         if zero:
-            raise ArgumentError(f"{owner}: the basis function(s) {zero} are zero on this reference (e.g. the"
-                                " derivatives of a constant): the coefficients cannot be learned")
+            raise ArgumentError(f"{owner}: the basis function(s) {zero} are zero on this reference up to the round-off"
+                                " of their finite differences (e.g. the velocity of a constant, the acceleration of a"
+                                " ramp): the coefficients cannot be learned")
         q = np.broadcast_to(as_real_array(owner, "Q", self.Q), (N,)) if np.ndim(self.Q) == 0 else \
             as_real_array(owner, "Q", self.Q, ndim=1)
         if q.shape != (N,):
@@ -269,7 +294,7 @@ class BasisFunctionILC(LearningOperator):
                                  f" (one per basis function {names}); got shape {Rm.shape}")
         Psi_s = Psi / scale  # unit columns: the conditioning of the solve, not of the physical units
         s_psi = np.linalg.svd(Psi_s, compute_uv=False)
-        tol = max(N, nb) * np.finfo(float).eps
+        tol = RANK_TOLERANCE
         if s_psi[-1] <= tol * s_psi[0]:
             raise ArgumentError(f"{owner}: the basis {names} is rank deficient on this reference (singular values of the"
                                 f" normalised columns {s_psi.tolist()}): two functions are dependent; drop one")
@@ -332,10 +357,18 @@ class BasisFunctionILC(LearningOperator):
         ------
         NotDesignedError
             Before :meth:`design` (there are no coefficients to keep).
+
+        A refused new task (any error of the design) leaves the law unchanged: the old basis and ``theta_``.
+        The Q-filter is not applied to :math:`\Psi(r_{\mathrm{new}})\theta`.
         """
         if not self.is_designed:
             raise NotDesignedError(f"{type(self).__name__}.retarget: design (and learn) first; there is no theta to keep")
-        theta = self.theta_.copy()
-        self.design(self.lifted_ if lifted is None else lifted, reference)
+        theta, before = self.theta_.copy(), dict(self.__dict__)
+        try:
+            self.design(self.lifted_ if lifted is None else lifted, reference)
+        except Exception:
+            self.__dict__.clear()  # a refused task leaves the law as it was, theta_ included
+            self.__dict__.update(before)
+            raise
         self.theta_ = theta
         return self
