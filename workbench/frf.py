@@ -69,7 +69,7 @@ from .exceptions import (
 )
 from .plants import Plant, as_plant
 
-__all__ = ["MeasuredFRF", "frf_from_trials", "identify_plant", "load_frf"]
+__all__ = ["MIN_PERIODS", "MeasuredFRF", "etfe_miss_probability", "frf_from_trials", "identify_plant", "load_frf"]
 
 #: Relative tolerance on the Nyquist frequency: ``omega <= (1 + NYQUIST_RTOL) pi / dt`` (a grid given in Hz and
 #: converted to rad/s may exceed pi/dt by rounding).
@@ -113,7 +113,13 @@ class MeasuredFRF:
         owner = f"MeasuredFRF {self.name!r}"
         if not isinstance(self.name, str):
             raise ArgumentTypeError(f"MeasuredFRF: name must be a str; got {type(self.name).__name__}")
+        if isinstance(self.dt, (bool, np.bool_)):
+            raise ArgumentTypeError(f"{owner}: dt must be the sampling period in seconds; got a bool ({self.dt!r})")
         dt = positive_float(owner, "dt", self.dt)
+        for field in ("omega", "radius"):
+            if np.iscomplexobj(getattr(self, field)):
+                raise ArgumentTypeError(f"{owner}: {field} must be real; got a complex array (its imaginary part"
+                                        " would be dropped)")
         w = as_real_array(owner, "omega", self.omega)
         if w.ndim != 1 or w.size == 0:
             raise DimensionError(f"{owner}: omega must be a non-empty 1-D array; got shape {w.shape}")
@@ -209,14 +215,19 @@ class MeasuredFRF:
 
     @classmethod
     def from_control(cls, frd: Any, dt: float | None = None, radius=None, name: str | None = None) -> MeasuredFRF:
-        """From a python-control ``FrequencyResponseData``; ``dt`` defaults to ``frd.dt`` (which must then be a
-        discrete period: a continuous FRD, or ``dt=True``, needs ``dt``); both given and different is an error."""
+        r"""From a python-control ``FrequencyResponseData``; ``dt`` defaults to ``frd.dt`` (which must then be a
+        discrete period: ``dt=True`` or ``None`` (period unspecified) needs ``dt``); both given and different is an
+        error. A continuous FRD (``frd.dt == 0``) is refused even with ``dt``: it holds :math:`G(j\omega)`, not the
+        sampled :math:`G(e^{j\omega T})` the criterion needs."""
         import control as ct
 
         owner = "MeasuredFRF.from_control"
         if not isinstance(frd, ct.FrequencyResponseData):
             raise ArgumentTypeError(f"{owner}: frd must be a control.FrequencyResponseData; got {type(frd).__name__}")
         own = frd.dt
+        if own is not None and own is not True and own == 0:
+            raise TimeDomainError(f"{owner}: the FrequencyResponseData is continuous (dt=0): it holds G(jw), not the"
+                                  " sampled G(e^(jwT)); build it from the sampled system (control.frd(..., dt=T))")
         own_dt = None if (own is None or own is True or own == 0) else float(own)
         if dt is None:
             if own_dt is None:
@@ -225,6 +236,8 @@ class MeasuredFRF:
                     " the criterion needs the sampling period: pass dt= or build it with control.frd(..., dt=T)")
             dt = own_dt
         else:
+            if isinstance(dt, (bool, np.bool_)):
+                raise ArgumentTypeError(f"{owner}: dt must be the sampling period in seconds; got a bool ({dt!r})")
             dt = positive_float(owner, "dt", dt)
             if own_dt is not None and not np.isclose(own_dt, dt, rtol=1e-12, atol=0.0):
                 raise TimeDomainError(f"{owner}: dt={dt} conflicts with the FrequencyResponseData's dt={own_dt}")
@@ -298,10 +311,13 @@ def _inside(path: Path | str, root: Path | str | None, owner: str) -> Path:
 
 _PAIR = re.compile(r"(re|im)_(\d+)_(\d+)")
 _DT_LINE = re.compile(r"#\s*dt\s*=\s*(\S+)\s*$")
+_DT_LIKE = re.compile(r"#\s*dt\b", re.IGNORECASE)  # a comment that looks like a dt line but is not one
 
 
 def _dt_of(owner: str, given: float | None, in_file: float | None) -> float:
     if given is not None:
+        if isinstance(given, (bool, np.bool_)):
+            raise ArgumentTypeError(f"{owner}: dt must be the sampling period in seconds; got a bool ({given!r})")
         given = positive_float(owner, "dt", given)
     if in_file is not None and given is not None and not np.isclose(in_file, given, rtol=1e-12, atol=0.0):
         raise TimeDomainError(f"{owner}: dt={given} conflicts with the file's dt = {in_file}")
@@ -334,6 +350,9 @@ def _load_csv(path: Path, dt: float | None, name: str) -> MeasuredFRF:
                     file_dt = positive_float(owner, f"dt (line {n})", m.group(1))
                 except ArgumentTypeError:
                     raise ProblemError(f"{owner}: line {n}: dt must be a number of seconds; got {m.group(1)!r}") from None
+            elif _DT_LIKE.match(s):
+                raise ProblemError(f"{owner}: line {n}: {s!r} looks like a sampling period but is not the form"
+                                   " '# dt = <seconds>' (a number only, no unit); write it so, or reword the comment")
             continue
         if header is None:
             header = [c.strip() for c in s.split(",")]
@@ -342,14 +361,17 @@ def _load_csv(path: Path, dt: float | None, name: str) -> MeasuredFRF:
             rows.append((n, s))
     if header is None:
         raise ProblemError(f"{owner}: no header line (expected e.g. 'omega,re_1_1,im_1_1[,radius]')")
-    seen: set[str] = set()
+    seen: dict[object, str] = {}  # the parsed column (a name, or (part, out, in)) -> its spelling
     for c in header:
-        if c in seen:
-            raise ProblemError(f"{owner}: line {head_line}: the column {c!r} appears twice")
-        seen.add(c)
-        if c not in ("omega", "f_hz", "radius") and not _PAIR.fullmatch(c):
+        m = _PAIR.fullmatch(c)
+        if c not in ("omega", "f_hz", "radius") and not m:
             raise ProblemError(f"{owner}: line {head_line}: unknown column {c!r} (expected omega or f_hz,"
                                " re_<out>_<in>, im_<out>_<in> (1-based), radius)")
+        key: object = (m.group(1), int(m.group(2)), int(m.group(3))) if m else c
+        if key in seen:
+            same = f" (the same as {seen[key]!r})" if seen[key] != c else ""
+            raise ProblemError(f"{owner}: line {head_line}: the column {c!r} appears twice{same}")
+        seen[key] = c
     freq = [c for c in header if c in ("omega", "f_hz")]
     if len(freq) != 1:
         raise ProblemError(f"{owner}: line {head_line}: exactly one frequency column, 'omega' (rad/s) or 'f_hz' (Hz),"
@@ -364,7 +386,7 @@ def _load_csv(path: Path, dt: float | None, name: str) -> MeasuredFRF:
     for i in range(1, ny + 1):
         for j in range(1, nu + 1):
             for part in ("re", "im"):
-                if f"{part}_{i}_{j}" not in seen:
+                if (part, i, j) not in seen:
                     raise ProblemError(f"{owner}: line {head_line}: the column {part}_{i}_{j} is missing (a {ny}x{nu}"
                                        " plant needs re_ and im_ of every pair)")
     if not rows:
@@ -382,6 +404,9 @@ def _load_csv(path: Path, dt: float | None, name: str) -> MeasuredFRF:
             if not np.isfinite(table[r, c]):
                 raise NonFiniteError(f"{owner}: line {n}, column {header[c]!r}: must be finite; got {cell.strip()!r}")
     col = {c: table[:, k] for k, c in enumerate(header)}
+    for key, c in seen.items():
+        if isinstance(key, tuple):
+            col[f"{key[0]}_{key[1]}_{key[2]}"] = col[c]  # the canonical spelling
     omega = col["omega"] if "omega" in col else 2 * np.pi * col["f_hz"]
     g = np.empty((len(rows), ny, nu), dtype=complex)
     for i in range(ny):
@@ -404,14 +429,23 @@ def _load_npz(path: Path, dt: float | None, name: str) -> MeasuredFRF:
         for need in ("omega", "response"):
             if need not in keys:
                 raise ProblemError(f"{owner}: the array {need!r} is missing (expected omega, response[, radius, dt])")
+        arrays = {}
+        for k in sorted(keys):
+            try:
+                arrays[k] = np.asarray(data[k])
+            except ValueError as exc:  # an object array (it would need pickle)
+                raise ProblemError(f"{owner}: the array {k!r} cannot be read without pickle (an object array?):"
+                                   f" {exc}") from None
         file_dt = None
-        if "dt" in keys:
-            d = np.asarray(data["dt"])
+        if "dt" in arrays:
+            d = arrays["dt"]
             if d.shape != ():
                 raise DimensionError(f"{owner}: dt must be a scalar array; got shape {d.shape}")
+            if d.dtype.kind not in "iuf":
+                raise ProblemError(f"{owner}: dt must be a real number of seconds; got an array of dtype {d.dtype}")
             file_dt = positive_float(owner, "dt (in the file)", d.item())
-        radius = data["radius"] if "radius" in keys else None
-        return MeasuredFRF(data["omega"], data["response"], _dt_of(owner, dt, file_dt), radius, name)
+        return MeasuredFRF(arrays["omega"], arrays["response"], _dt_of(owner, dt, file_dt), arrays.get("radius"),
+                           name)
 
 
 def load_frf(path: Path | str, dt: float | None = None, name: str | None = None,
@@ -542,6 +576,29 @@ def identify_plant(u, y, dt: float, structure: str = "fir", *, n: int | None = N
     raise ChoiceError(f"{owner}: structure must be 'fir' or 'arx'; got {structure!r}")
 
 
+#: Fewest periods :func:`frf_from_trials` accepts: with ``coverage=3`` the true response leaves a disc with
+#: probability 0.89 % per frequency at 5 periods (10 % at 2; :func:`etfe_miss_probability`).
+MIN_PERIODS = 5
+
+
+def etfe_miss_probability(coverage: float, periods: int) -> float:
+    r"""The probability, per frequency, that the true response lies outside the disc of radius
+    ``coverage`` :math:`\cdot s_k/\sqrt M` of :func:`frf_from_trials` (``periods`` :math:`= M`).
+
+    Under the assumption that the per-period estimates :math:`Y_m/U_m` are the true :math:`G_k` plus independent
+    circular complex Gaussian errors of one variance :math:`\sigma^2` (output noise, a periodic input in steady
+    state; Pintelon and Schoukens 2012, section 2.4), :math:`2M|\hat G_k - G_k|^2/\sigma^2 \sim \chi^2_2` and
+    :math:`2(M-1)s_k^2/\sigma^2 \sim \chi^2_{2(M-1)}` independently, so
+    :math:`M |\hat G_k - G_k|^2 / s_k^2 \sim F(2, 2(M-1))` (the complex Hotelling :math:`T^2`), whose tail is
+    :math:`P(F > c^2) = (1 + c^2/(M-1))^{-(M-1)}` (:math:`\to e^{-c^2}` for many periods).
+    """
+    c = positive_float("etfe_miss_probability", "coverage", coverage)
+    M = positive_int("etfe_miss_probability", "periods", periods)
+    if M < 2:
+        raise OutOfRangeError(f"etfe_miss_probability: periods must be >= 2 (a spread); got {M}")
+    return float((1.0 + c * c / (M - 1)) ** (-(M - 1)))
+
+
 def frf_from_trials(u, y, dt: float, period: int, *, coverage: float = 3.0, name: str = "etfe") -> MeasuredFRF:
     r"""The FRF of a SISO plant from periodic trials, by the averaged empirical transfer function estimate.
 
@@ -551,8 +608,11 @@ def frf_from_trials(u, y, dt: float, period: int, *, coverage: float = 3.0, name
     is the mean :math:`\hat G_k = \frac1M \sum_m Y_m / U_m` (ETFE per period, Ljung 1999 section 6.3, averaged
     as in Pintelon and Schoukens 2012 section 2.4), and the radius is ``coverage`` times its standard
     error :math:`s_k / \sqrt M`, :math:`s_k` the sample standard deviation of :math:`|Y_m/U_m - \hat G_k|`
-    about the mean (complex); it needs :math:`M \ge 2` periods. The radius is statistical, not a hard bound:
-    with Gaussian noise and ``coverage=3`` it holds with high probability per frequency (an assumption).
+    about the mean (complex). The radius is statistical, not a hard bound: with circular Gaussian errors the
+    true response leaves the disc with probability :math:`(1 + c^2/(M-1))^{-(M-1)}` per frequency
+    (:func:`etfe_miss_probability`; ``coverage=3``: 0.89 % at :math:`M = 5`, 0.012 % for many periods). It needs
+    :math:`M \ge` :data:`MIN_PERIODS` periods (at 2 the miss rate is 10 %: the spread of few periods is itself
+    too uncertain).
     """
     owner = "frf_from_trials"
     dt = positive_float(owner, "dt", dt)
@@ -565,8 +625,10 @@ def frf_from_trials(u, y, dt: float, period: int, *, coverage: float = 3.0, name
         raise DimensionError(f"{owner}: the trial length {U.shape[1]} is not a whole number of periods of {P}")
     Up, Yp = U.reshape(-1, P), Y.reshape(-1, P)
     M = Up.shape[0]
-    if M < 2:
-        raise DimensionError(f"{owner}: needs at least 2 periods (the radius is their spread); got {M}")
+    if M < MIN_PERIODS:
+        raise DimensionError(f"{owner}: needs at least {MIN_PERIODS} periods (the radius is their spread; with"
+                             f" {M} the true response would leave a {coverage:g}-standard-error disc with probability"
+                             f" {etfe_miss_probability(coverage, max(M, 2)):.3g} per frequency); got {M}")
     Uf, Yf = np.fft.rfft(Up, axis=1), np.fft.rfft(Yp, axis=1)
     level = np.abs(Uf).max() * 1e-9
     excited = np.all(np.abs(Uf) > level, axis=0)

@@ -1125,7 +1125,16 @@ class Problem:
         if unknown or not {"u", "y"} <= set(arrays):
             raise ProblemError(f"{self.path}: [measured] trials: {m.trials!r} must hold arrays u, y (and dt); found"
                                f" {sorted(arrays)}")
-        dt = float(arrays["dt"]) if "dt" in arrays else m.dt
+        dt = m.dt
+        if "dt" in arrays:
+            d = arrays["dt"]
+            if d.shape != () or d.dtype.kind not in "iuf":
+                raise ProblemError(f"{self.path}: [measured] trials: {m.trials!r}: dt must be a real scalar (seconds);"
+                                   f" got an array of shape {d.shape} and dtype {d.dtype}")
+            dt = float(d)
+            if not np.isfinite(dt) or dt <= 0:
+                raise ProblemError(f"{self.path}: [measured] trials: {m.trials!r}: dt must be a finite number > 0;"
+                                   f" got {dt}")
         if dt is None:
             raise ProblemError(f"{self.path}: [measured] dt: the trials give no dt; set [measured] dt")
         if m.dt is not None and "dt" in arrays and not np.isclose(dt, m.dt, rtol=1e-12, atol=0.0):

@@ -93,7 +93,22 @@ class CriterionResult:
         Measured data only (``method="frf"``, :func:`learning_criterion` on a :class:`~workbench.frf.MeasuredFRF`):
         the maximum over the measured points (disc term included), the bound over the whole band
         :math:`[0, \pi/T]` under the stated smoothness (``value`` is this bound) and the Lipschitz constant used
-        (rad/s)\ :sup:`-1`; None for a model.
+        (rad/s)\ :sup:`-1`; None for a model. For measured data ``frequency`` is where the bound ``value`` peaks
+        (a measured point, the peak of the Lipschitz cone between two points, or a band edge).
+    attained : float or None
+        Measured data only: a value that some plant inside the data's discs actually reaches at a measured point
+        (the lower end of what the data prove). One input: the disc worst case :math:`|1-H_kG_k| + \|H_k\| r_k`,
+        attained (so ``attained == sampled_max``, exact). Square MIMO with a radius: ``sampled_max`` adds the disc
+        term by the triangle inequality, an upper bound; ``attained`` is
+        :math:`\max_k \bar\sigma(I - (G_k + \Delta_k) H_k)` over rank-one :math:`\Delta_k = -r_k u v^*` with
+        :math:`x` the top right-singular vector of :math:`M_k = I - G_k H_k` or of :math:`H_k`,
+        :math:`u = M_k x / \|M_k x\|`, :math:`v = H_k x / \|H_k x\|`: then
+        :math:`(M_k - \Delta_k H_k) x = (\|M_k x\| + r_k \|H_k x\|) u`, so that plant (with
+        :math:`\bar\sigma(\Delta_k) = r_k`) reaches at least :math:`\|M_k x\| + r_k\|H_k x\|` (and at least the
+        nominal value, :math:`\Delta = 0`). With ``Q`` (the input map :math:`I - H G`) the same rank-one candidates
+        are evaluated as they stand (each a plant inside the disc). None for a model.
+    sampled_frequency : float or None
+        Measured data only: where ``sampled_max`` is (rad/s).
     assumption : str
         What the value rests on, in one sentence (measured data only; empty for a model).
     """
@@ -108,6 +123,8 @@ class CriterionResult:
     between_points_bound: float | None = None
     lipschitz: float | None = None
     assumption: str = ""
+    attained: float | None = None
+    sampled_frequency: float | None = None
 
     def _repr_html_(self) -> str:
         """A small escaped HTML table of the result for notebooks (:func:`workbench.plots.html`)."""
@@ -515,6 +532,57 @@ def frf_criterion_response(G, H, q_filter=None) -> tuple[np.ndarray, np.ndarray]
     return nominal, worst
 
 
+#: Fewest measured points from which the Lipschitz constant is estimated (``lipschitz=None``): with two points one
+#: slope is all the data say about the shape between them and beyond.
+MIN_POINTS_FOR_SLOPE = 3
+
+
+def _frf_attained(frf: MeasuredFRF, rows: list[LearningFilter], form: str, Q: LearningFilter | None,
+                  worst: np.ndarray) -> np.ndarray:
+    r"""Per measured point, a value of the criterion reached by a plant inside the disc (see
+    :class:`CriterionResult`, ``attained``): the disc worst case for one input (exact); for square MIMO the
+    largest of the nominal value and of the rank-one perturbations :math:`\Delta = -r u v^*` (output map
+    :math:`I - GH`) or :math:`\Delta = -r\, w x^*` (input map :math:`I - HG` with ``Q``, :math:`w` the top
+    right-singular vector of :math:`H_k` phased to add to :math:`M_k x`), each evaluated as it stands."""
+    if form != "mimo" or frf.radius is None:  # one input: exact; no radius: the nominal value itself
+        return worst
+    w = frf.omega
+    Gm = frf.response
+    Hm = np.concatenate([h.frequency_response(w) for h in rows], axis=1)  # (nw, nu, ny)
+    n = frf.ny
+    eye = np.eye(n)
+    out = np.empty(frf.nw)
+    for k in range(frf.nw):
+        G, H, r = Gm[k], Hm[k], float(frf.radius[k])
+        M = eye - (G @ H if Q is None else H @ G)
+        best = float(np.linalg.norm(M, 2))
+        if r > 0:
+            vM = np.linalg.svd(M)[2][0].conj()
+            vH = np.linalg.svd(H)[2][0].conj()
+            cands = []
+            if Q is None:  # I - (G + D) H = M - D H; D = -r u v^*
+                for x in (vM, vH):
+                    Mx, Hx = M @ x, H @ x
+                    nH = np.linalg.norm(Hx)
+                    if nH == 0.0:
+                        continue
+                    nM = np.linalg.norm(Mx)
+                    u = Mx / nM if nM > 0 else eye[:, 0].astype(complex)
+                    cands.append(-r * np.outer(u, (Hx / nH).conj()))
+                perturbed = [M - D @ H for D in cands]
+            else:  # I - H (G + D) = M - H D; D = -r w x^*
+                Hw = H @ vH
+                ph = np.vdot(Hw, M @ vM)
+                wv = vH * (ph / abs(ph) if abs(ph) > 0 else 1.0)
+                perturbed = [M + r * np.outer(H @ wv, vM.conj())]
+            for P in perturbed:
+                best = max(best, float(np.linalg.norm(P, 2)))
+        out[k] = best
+    if Q is not None:
+        out = out * np.abs(Q.frequency_response(w)[:, 0, 0])
+    return out
+
+
 def _learning_criterion_frf(G, H, method: str, q_filter, safety: float, lipschitz: float | None) -> CriterionResult:
     r""":func:`learning_criterion` on measured data: the worst case over the discs at the points, and a bound
     between them (see the docstring there)."""
@@ -522,7 +590,10 @@ def _learning_criterion_frf(G, H, method: str, q_filter, safety: float, lipschit
     if method not in ("exact", "frf"):
         raise ChoiceError(f"{owner}: on measured data the method is 'frf' (the default 'exact' is taken for it);"
                           f" got {method!r} (no grid can be chosen: the data fix the points)")
-    frf, _, form, Q = _frf_pair(owner, G, H, q_filter)
+    frf, rows, form, Q = _frf_pair(owner, G, H, q_filter)
+    if lipschitz is not None and safety != 2.0:
+        raise ArgumentError(f"{owner}: safety={safety!r} multiplies the data's slope, which is not used when"
+                            f" lipschitz={lipschitz!r} is given; pass one of them")
     safety = positive_float(owner, "safety", safety)
     if safety < 1.0:
         raise OutOfRangeError(f"{owner}: safety must be >= 1 (a Lipschitz constant below the data's own slope"
@@ -532,24 +603,37 @@ def _learning_criterion_frf(G, H, method: str, q_filter, safety: float, lipschit
     dw = np.diff(w)
     slope = float(np.max(np.abs(np.diff(f)) / dw)) if frf.nw > 1 else 0.0
     if lipschitz is None:
-        if frf.nw < 2:
-            raise ArgumentError(f"{owner}: one measured frequency gives no slope to estimate the Lipschitz constant"
-                                " from; pass lipschitz= (the assumed constant)")
+        if frf.nw < MIN_POINTS_FOR_SLOPE:
+            raise ArgumentError(f"{owner}: {frf.nw} measured point(s) are too few to estimate the Lipschitz"
+                                " constant from (at least"
+                                f" {MIN_POINTS_FOR_SLOPE} are needed); pass lipschitz= (the assumed constant)")
+        if slope == 0.0:
+            raise ArgumentError(f"{owner}: the criterion is the same ({f[0]:.6g}) at all {frf.nw} measured points,"
+                                " so the data's largest slope is 0 and gives no Lipschitz constant (the bound would"
+                                " claim that value over the whole band); pass lipschitz= (the assumed constant)")
         L, how = safety * slope, f"{safety:g} x the largest slope between neighbouring measured points"
     else:
+        if isinstance(lipschitz, bool):
+            raise ArgumentTypeError(f"{owner}: lipschitz must be a real number (s/rad); got a bool")
         L = float(lipschitz)
         if not np.isfinite(L) or L < slope:
             raise OutOfRangeError(f"{owner}: lipschitz must be finite and at least the data's largest slope"
                                   f" {slope:.6g} (else the data contradict it); got {lipschitz!r}")
         how = "given"
     # a function with Lipschitz constant L through f_k and f_(k+1) stays below min(f_k + L x, f_(k+1) + L (dw - x)),
-    # whose peak is (f_k + f_(k+1))/2 + L dw/2; beyond the end points only one value is known: f_0 + L w_0 and
-    # f_last + L (pi/T - w_last)
-    parts = [f, [f[0] + L * w[0], f[-1] + L * (frf.nyquist - w[-1])]]
+    # whose peak is (f_k + f_(k+1))/2 + L dw/2 at x = (f_(k+1) - f_k + L dw) / (2 L); beyond the end points only
+    # one value is known: f_0 + L w_0 (at omega = 0) and f_last + L (pi/T - w_last) (at pi/T)
+    values = [f, np.array([f[0] + L * w[0], f[-1] + L * (frf.nyquist - w[-1])])]
+    where = [w, np.array([0.0, frf.nyquist])]
     if frf.nw > 1:
-        parts.append(0.5 * (f[:-1] + f[1:]) + 0.5 * L * dw)
-    bound = float(max(np.max(p) for p in parts))
+        values.append(0.5 * (f[:-1] + f[1:]) + 0.5 * L * dw)
+        x = np.clip((f[1:] - f[:-1] + L * dw) / (2 * L), 0.0, dw) if L > 0 else np.zeros_like(dw)
+        where.append(w[:-1] + x)
+    vals, at = np.concatenate(values), np.concatenate(where)
+    j = int(np.argmax(vals))
+    bound = float(vals[j])
     k = int(np.argmax(f))
+    attained = float(np.max(_frf_attained(frf, rows, form, Q, f)))
     disc = "within the measured disc of radius r at each point" if frf.radius is not None else \
         "equal to the data at each point (no radius given)"
     what = "|Q(1 - HG)|" if Q is not None else ("|1 - HG|" if form != "mimo" else "sigma_max(I - GH)")
@@ -557,9 +641,12 @@ def _learning_criterion_frf(G, H, method: str, q_filter, safety: float, lipschit
     assumption = (f"the plant is stable, its response is {disc}, and {worst} is Lipschitz in omega on [0, pi/T]"
                   f" with constant L = {L:.6g} s/rad ({how}), also below the first and above the last measured"
                   " frequency")
-    return CriterionResult(value=bound, frequency=float(w[k]), satisfied=_below(bound), form=form, method="frf",
+    if form == "mimo" and frf.radius is not None:
+        assumption += ("; at the points the disc term is a triangle-inequality upper bound (a plant inside the"
+                       f" discs attains {attained:.6g})")
+    return CriterionResult(value=bound, frequency=float(at[j]), satisfied=_below(bound), form=form, method="frf",
                            q_filtered=Q is not None, sampled_max=float(f[k]), between_points_bound=bound,
-                           lipschitz=L, assumption=assumption)
+                           lipschitz=L, assumption=assumption, attained=attained, sampled_frequency=float(w[k]))
 
 
 def learning_criterion(
@@ -615,10 +702,15 @@ def learning_criterion(
     below :math:`(f_k + f_{k+1})/2 + L (\omega_{k+1} - \omega_k)/2` on the interval; below :math:`\omega_0` it
     stays below :math:`f_0 + L \omega_0`, above the last point below :math:`f_{n-1} + L (\pi/T - \omega_{n-1})`
     (the band is covered, not left out: a sparse grid gives an honest large bound). The result has
-    ``method="frf"``, ``value = between_points_bound`` (the largest of these), ``sampled_max`` (the largest
-    :math:`f_k`), ``frequency`` (where that is), ``lipschitz`` and ``assumption``. ``method`` must be
-    ``"frf"`` or the default; ``n_grid`` does not apply. The stability of the measured plant cannot be checked
-    on data: it is part of the assumption.
+    ``method="frf"``, ``value = between_points_bound`` (the largest of these), ``frequency`` (where it peaks),
+    ``sampled_max`` (the largest :math:`f_k`) and ``sampled_frequency`` (where that is), ``attained`` (a value
+    a plant inside the discs reaches, see :class:`CriterionResult`), ``lipschitz`` and ``assumption``. The
+    constant is estimated only from at least :data:`MIN_POINTS_FOR_SLOPE` points whose largest slope is not 0
+    (flat data would make the bound the sampled maximum over the whole band); else pass ``lipschitz``. A
+    ``safety`` other than the default together with ``lipschitz`` is refused (it would be ignored); ``method``
+    must be ``"frf"`` or the default; ``n_grid`` does not apply and is not checked (its default cannot be told
+    from a value passed). The stability of the measured plant cannot be checked on data: it is part of the
+    assumption.
     """
     if _is_frf(plant):
         return _learning_criterion_frf(plant, H, method, q_filter, safety, lipschitz)

@@ -150,7 +150,13 @@ def test_alternation_is_monotone_and_meets_the_band(together, noisy):
     res = together
     v, t = res.values, res.objectives
     assert len(v) >= 3 and res.converged
-    assert np.all(np.diff(v) <= 1e-12 * v[:-1])  # by construction (each step feasible at the previous value)
+    # the recorded values are monotone by the acceptance rule, so that is not tested; instead each recorded value is
+    # recomputed by numpy from the step's own H and Q, and the solvers' optima t are tested to be monotone below
+    g, r = noisy.response[:, 0, 0], noisy.radius
+    for s in res.history:
+        h = s.H.frequency_response(W_LOG)[:, 0, 0]
+        qa = 1.0 if s.Q is None else np.abs(s.Q.frequency_response(W_LOG)[:, 0, 0])
+        assert s.value == pytest.approx(np.max(qa * (np.abs(1 - h * g) + r * np.abs(h))), rel=1e-9)
     assert [s.kind for s in res.history[:3]] == ["H0", "Q", "H"]  # H0: the discs ignored, its t nominal
     assert t[0] <= v[0] and t[0] == pytest.approx(optimal_frf_filter(noisy.with_radius(None), 8, 2).objective,
                                                   rel=1e-6)
@@ -280,6 +286,16 @@ def test_bad_input_is_named(noisy):
         optimal_frf_filter(noisy, 0, 0)
     with pytest.raises(ArgumentError, match="not both"):
         FRFFilter(4, 1, q_taps=3, band=5.0, q_filter={"cutoff": 3.0, "order": 2})
+
+
+def test_law_refuses_data_of_another_plant_shape(noisy):
+    """Data of a one-input two-output plant on a one-output trial: a 2-channel H on a 1-channel trial must not be
+    designed (its lifted matrix would have the wrong shape)."""
+    two_out = MeasuredFRF.from_plant(SIMO, W_LOG)
+    with pytest.raises(DimensionError, match=r"2x1 .*plant 1x1"):
+        FRFFilter(4, 1, frf=two_out).design(lift(PLANT, 20))
+    law = FRFFilter(4, 1, frf=noisy).design(lift(PLANT, 20))  # the matching data design
+    assert law.lifted_matrices()[0].shape == (20, 20)
 
 
 # --------------------------------------------------------------------------- the study's data path

@@ -24,7 +24,7 @@ from workbench.exceptions import (
     TimeDomainError,
     UnsafePathError,
 )
-from workbench.frf import frf_from_trials, identify_plant
+from workbench.frf import MIN_PERIODS, etfe_miss_probability, frf_from_trials, identify_plant
 from workbench.stability import frf_criterion_response
 
 DT = 1e-3
@@ -221,6 +221,10 @@ BAD = {
     "not-a-number": ("# dt = 0.001\nomega,re_1_1,im_1_1\n0,x,0\n", ProblemError, "not a number"),
     "short-row": ("# dt = 0.001\nomega,re_1_1,im_1_1\n0,1\n", ProblemError, "2 values for 3 columns"),
     "negative-radius": ("# dt = 0.001\nomega,re_1_1,im_1_1,radius\n0,1,0,-0.1\n", OutOfRangeError, "radius"),
+    "dt-with-unit": ("# dt = 0.001 s\nomega,re_1_1,im_1_1\n0,1,0\n", ProblemError, "looks like a sampling period"),
+    "dt-colon": ("#dt: 0.001\nomega,re_1_1,im_1_1\n0,1,0\n", ProblemError, "looks like a sampling period"),
+    "same-pair-two-spellings": ("# dt = 0.001\nomega,re_1_1,im_1_1,re_01_1\n0,1,0,2\n", ProblemError,
+                                "'re_01_1' appears twice \\(the same as 're_1_1'\\)"),
     "no-dt": ("omega,re_1_1,im_1_1\n0,1,0\n", TimeDomainError, "no sampling period"),
     "no-rows": ("# dt = 0.001\nomega,re_1_1,im_1_1\n", ProblemError, "no data lines"),
 }
@@ -250,6 +254,8 @@ def test_dt_conflict_and_bad_suffix(tmp_path):
     ({"omega": [0.0, 1.0], "response": np.ones(2), "extra": [1]}, ProblemError, "unknown arrays"),
     ({"omega": [0.0, 1.0], "response": np.ones(2), "dt": [1e-3, 1e-3]}, DimensionError, "scalar"),
     ({"omega": [0.0, 1.0], "response": np.ones(2), "dt": 1e-3, "radius": [1.0]}, DimensionError, "radius"),
+    ({"omega": np.array([0.0, "a"], dtype=object), "response": np.ones(2)}, ProblemError, "'omega'.*pickle"),
+    ({"omega": [0.0, 1.0], "response": np.ones(2), "dt": True}, ProblemError, "dtype bool"),
 ])
 def test_bad_npz_is_named(tmp_path, arrays, exc, msg):
     np.savez(tmp_path / "bad.npz", **arrays)
@@ -287,7 +293,7 @@ def test_criterion_arguments_are_checked():
         learning_criterion(frf, p_type(dt=2e-3))
     with pytest.raises(DimensionError, match="channel"):
         learning_criterion(frf, LearningFilter.from_fir([[1.0], [1.0]], 1, DT))
-    with pytest.raises(ArgumentError, match="one measured frequency"):
+    with pytest.raises(ArgumentError, match="too few"):
         learning_criterion(MeasuredFRF.from_plant(G, [10.0]), H)
     one = learning_criterion(MeasuredFRF.from_plant(G, [10.0]), H, lipschitz=0.0)
     assert one.value == pytest.approx(one.sampled_max)
@@ -418,3 +424,135 @@ def test_shipped_data_are_what_the_script_makes(tmp_path):
                 assert sorted(a.files) == sorted(b.files)
                 assert np.array_equal(a["u"], b["u"]) and a["dt"] == b["dt"]
                 np.testing.assert_allclose(a["y"], b["y"], rtol=0, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- review of issue 15: the FRF criterion
+def test_csv_pair_spelled_with_a_leading_zero_is_the_same_column(tmp_path):
+    (tmp_path / "z.csv").write_text("# dt = 0.001\nomega,re_01_01,im_1_1\n0,1,0.5\n10,0.5,0.1\n")
+    frf = load_frf(tmp_path / "z.csv")
+    np.testing.assert_array_equal(frf.response[:, 0, 0], [1 + 0.5j, 0.5 + 0.1j])
+
+
+def test_bad_periods_and_omega_are_refused():
+    w = np.linspace(0, NYQ, 5)
+    with pytest.raises(ArgumentTypeError, match="bool"):
+        MeasuredFRF(w, np.ones(5), True)
+    with pytest.raises(ArgumentTypeError, match="complex"):
+        MeasuredFRF(w + 1j, np.ones(5), DT)
+    frd = ct.frd(np.ones(5), w)  # continuous: G(jw)
+    with pytest.raises(TimeDomainError, match="continuous"):
+        MeasuredFRF.from_control(frd, dt=DT)
+    with pytest.raises(ArgumentTypeError, match="bool"):
+        MeasuredFRF.from_control(ct.frd(np.ones(5), w, dt=True), dt=True)
+    assert MeasuredFRF.from_control(ct.frd(np.ones(5), w, dt=True), dt=DT).dt == DT
+
+
+def test_flat_or_sparse_data_need_a_lipschitz_constant():
+    G = resonant()
+    zero = LearningFilter.from_fir([0.0], 1, DT)  # |1 - 0 G| = 1 at every point: slope 0
+    flat = MeasuredFRF.from_plant(G, np.linspace(10, 1000, 30))
+    with pytest.raises(ArgumentError, match="slope is 0.*lipschitz="):
+        learning_criterion(flat, zero)
+    two = MeasuredFRF.from_plant(G, [10.0, 1000.0])
+    with pytest.raises(ArgumentError, match="too few.*lipschitz="):
+        learning_criterion(two, p_type())
+    given = learning_criterion(flat, zero, lipschitz=1e-3)  # the band edges [0, 10] and [1000, pi/T] add L x gap
+    assert given.value == pytest.approx(1.0 + 1e-3 * (NYQ - 1000.0), rel=1e-12)
+
+
+def test_safety_with_a_given_lipschitz_constant_is_refused():
+    frf = MeasuredFRF.from_plant(resonant(), np.linspace(0, NYQ, 50))
+    with pytest.raises(ArgumentError, match="safety=3.*lipschitz"):
+        learning_criterion(frf, p_type(), safety=3.0, lipschitz=100.0)
+
+
+def test_frequency_is_where_the_bound_peaks():
+    """The bound against an independent brute force: min_k (f_k + L |w - w_k|) on a fine grid of [0, pi/T] (the
+    cones of all points, not just the neighbours); its maximum is the value and its argmax the frequency."""
+    G, H = resonant(), p_type()
+    frf = MeasuredFRF.from_plant(G, np.linspace(20, 0.9 * NYQ, 25))
+    res = learning_criterion(frf, H)
+    _, f = frf_criterion_response(frf, H)
+    grid = np.linspace(0, NYQ, 400001)
+    env = np.min(f[None] + res.lipschitz * np.abs(grid[:, None] - frf.omega[None]), axis=1)
+    k = int(np.argmax(env))
+    assert res.value == pytest.approx(env[k], abs=res.lipschitz * (grid[1] - grid[0]))
+    assert res.frequency == pytest.approx(grid[k], abs=2 * (grid[1] - grid[0]))
+    assert res.sampled_frequency == frf.omega[np.argmax(f)] and res.sampled_max == f.max()
+    assert abs(res.frequency - res.sampled_frequency) > 10.0  # here the two differ: the test can tell them apart
+    assert res.attained == res.sampled_max  # one input: the disc worst case is attained
+
+
+def _worst_over_ball(M: np.ndarray, H: np.ndarray, r: float, n: int = 200001) -> float:
+    """max over real unit x of ||M x|| + r ||H x|| (2x2 real diagonal M, H): the worst case of
+    sigma_max(M - D H) over sigma_max(D) <= r (for each x a rank-one D attains it; the triangle inequality bounds it)."""
+    th = np.linspace(0, np.pi, n)
+    X = np.stack([np.cos(th), np.sin(th)])
+    return float(np.max(np.linalg.norm(M @ X, axis=0) + r * np.linalg.norm(H @ X, axis=0)))
+
+
+def test_mimo_attained_lies_between_the_nominal_and_the_true_worst_case():
+    """G = I, H = diag(0.1, 0.9), r = 0.2: sampled_max = 0.9 + 0.2 * 0.9 = 1.08 (the triangle-inequality upper
+    bound), the true worst over the disc 0.923 (brute force); attained is reached by a plant inside the disc."""
+    w = np.linspace(0, NYQ, 20)
+    G = np.broadcast_to(np.eye(2), (20, 2, 2)).astype(complex)
+    rows = [LearningFilter.from_fir([[0.1], [0.0]], 0, DT), LearningFilter.from_fir([[0.0], [0.9]], 0, DT)]
+    data = MeasuredFRF(w, G, DT, radius=np.full(20, 0.2))
+    res = learning_criterion(data, rows, lipschitz=0.0)
+    truth = _worst_over_ball(np.diag([0.9, 0.1]), np.diag([0.1, 0.9]), 0.2)
+    assert res.sampled_max == pytest.approx(1.08, rel=1e-12)
+    assert 0.9 + 0.2 * 0.1 - 1e-12 <= res.attained <= truth + 1e-9 < res.sampled_max
+    assert "upper bound" in res.assumption
+    # a random search over the disc never exceeds the brute-force worst case nor finds much above attained
+    rng = np.random.default_rng(0)
+    M, Hm = np.diag([0.9, 0.1]), np.diag([0.1, 0.9])
+    found = 0.0
+    for _ in range(4000):
+        D = rng.normal(size=(2, 2)) + 1j * rng.normal(size=(2, 2))
+        D *= 0.2 / np.linalg.norm(D, 2)
+        found = max(found, np.linalg.norm(M - D @ Hm, 2))
+    assert found <= truth + 1e-9 and res.attained >= found - 0.01
+    q = learning_criterion(data, rows, q_filter=Q, lipschitz=5.0)  # the input map: still inside the disc
+    _, fq = frf_criterion_response(data, rows, q_filter=Q)
+    assert np.min(fq) * 0 <= q.attained <= q.sampled_max + 1e-12
+
+
+def test_etfe_miss_probability_against_scipy_and_monte_carlo():
+    from scipy import stats
+
+    for c, M in ((3.0, 2), (3.0, 5), (2.0, 12)):
+        # M |G_hat - G|^2 / s^2 ~ F(2, 2(M - 1)) for circular Gaussian errors
+        assert etfe_miss_probability(c, M) == pytest.approx(stats.f.sf(c * c, 2, 2 * (M - 1)), rel=1e-10)
+    assert etfe_miss_probability(3.0, 2) == pytest.approx(0.1) and etfe_miss_probability(3.0, 5) < 0.009
+    rng = np.random.default_rng(5)
+    M, n = 5, 200000
+    e = (rng.normal(size=(n, M)) + 1j * rng.normal(size=(n, M))) / np.sqrt(2)
+    mean = e.mean(axis=1)
+    s = np.sqrt(np.sum(np.abs(e - mean[:, None]) ** 2, axis=1) / (M - 1))
+    miss = np.mean(np.abs(mean) > 2.0 * s / np.sqrt(M))
+    p = etfe_miss_probability(2.0, M)
+    assert miss == pytest.approx(p, abs=4 * np.sqrt(p * (1 - p) / n))
+
+
+def test_etfe_needs_min_periods():
+    P = 50
+    u = np.tile(np.cos(2 * np.pi * np.arange(P) / P * 3), MIN_PERIODS - 1)
+    with pytest.raises(DimensionError, match=f"at least {MIN_PERIODS} periods.*probability"):
+        frf_from_trials(u, u, DT, P)
+    assert frf_from_trials(np.tile(u[:P], MIN_PERIODS), np.tile(u[:P], MIN_PERIODS), DT, P).nw == 1
+
+
+def test_trials_npz_dt_is_checked(tmp_path):
+    from workbench.problems import load_problem
+
+    text = ('[problem]\nname = "p"\n[measured]\ntrials = "t.npz"\nstructure = "fir"\nn = 2\n[sources]\n'
+            '"measured" = "assumed: a test"\n')
+    (tmp_path / "p.toml").write_text(text)
+    u = np.arange(10.0)
+    for dt, msg in (([1e-3, 1e-3], "real scalar"), (-1e-3, "finite number > 0"), (np.inf, "finite number > 0"),
+                    (True, "real scalar")):
+        np.savez(tmp_path / "t.npz", u=u, y=u, dt=dt)
+        with pytest.raises(ProblemError, match=msg):
+            load_problem(tmp_path / "p.toml").measured_trials()
+    np.savez(tmp_path / "t.npz", u=u, y=u, dt=1e-3)
+    assert load_problem(tmp_path / "p.toml").measured_trials()[2] == 1e-3

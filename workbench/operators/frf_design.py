@@ -646,6 +646,10 @@ class FRFFilter(FilterLaw):
             data = _as_frf(owner, self.frf)
             if not np.isclose(data.dt, lifted.dt, rtol=1e-12, atol=0.0):
                 raise TimeDomainError(f"{owner}: the FRF data have dt={data.dt}, the trial dt={lifted.dt}")
+            if data.ny != lifted.ny or data.nu != 1 or lifted.nu != 1:
+                raise DimensionError(f"{owner}: the FRF data are {data.ny}x{data.nu} (outputs x inputs), the trial's"
+                                     f" plant {lifted.ny}x{lifted.nu}; the data must describe the plant of the trial"
+                                     " (one input, the same outputs)")
         else:
             data = MeasuredFRF.from_plant(lifted.plant, design_grid(lifted.dt, int(self.n_grid)), name="model")
         res = optimal_frf_filter(data, self.n_causal, self.n_noncausal, q_taps=self.q_taps, band=self.band,
