@@ -40,6 +40,10 @@ The state (:func:`workbench.verdict.classify`, tolerance ``MARGIN`` by default) 
 bound: ``converges`` when the upper bound ``value`` is below :math:`1 - \text{tol}`; ``fails`` when a member
 evaluated attains more than :math:`1 + \text{tol}` (``sampled_max``: a plant of the set that fails); else
 ``marginal`` (the bound's gap or the tolerance leaves it open). For ``"members"`` both ends coincide.
+For ``"frf-discs"`` and ``"sampling+lipschitz"``, ``converges`` holds **under the assumption** stated in
+``RobustCertificate.assumption`` (the smoothness / Lipschitz model between samples), not unconditionally;
+``fails`` needs no assumption (a member reaches it). For square MIMO data the disc term is an upper bound
+(:func:`workbench.stability.frf_criterion_response`), so the attained lower end is the nominal value.
 """
 
 from __future__ import annotations
@@ -98,7 +102,7 @@ class ParametricPlantSet:
     max_evaluations : int
         At most this many plants are built and evaluated (the bound reached is stated either way).
     local_evaluations : int
-        The budget of the bounded local search (Powell) at the best sample of the first grid.
+        The budget of the bounded local search (Powell) at the best sample of the first grid (0: no local search).
     name : str
         The set's name in reports.
     """
@@ -160,7 +164,7 @@ class ParametricPlantSet:
 
     def plant(self, **params: float) -> Plant:
         """``build(**params)``, named by its parameters, cached (a study checks several designs on one set)."""
-        key = tuple(round(float(params[k]), 15) for k in self.ranges)
+        key = tuple(float(params[k]) for k in self.ranges)  # exact: rounding would merge small parameters
         if key not in self._cache:
             p = self.build(**params)
             if not isinstance(p, Plant):
@@ -192,7 +196,8 @@ class RobustCertificate:
     value : float
         The worst-case ``criterion`` over the set: exact for ``"members"``, an upper bound otherwise.
     sampled_max : float
-        The largest value attained by a member evaluated (the lower end; ``value`` for ``"members"``).
+        The largest value attained by a member evaluated (the lower end; ``value`` for ``"members"``; for
+        square MIMO FRF data the nominal value, which the measured response itself reaches).
     criterion : str
         What ``value`` is: ``"sup |Q(1 - HG)|"`` (the frequency criterion), or ``"induced norm"`` for a law
         without a learning filter (e.g. norm-optimal ILC).
@@ -332,7 +337,7 @@ def _evaluate(member: Any, name: str, filt: Any, q: Any, op: Any) -> dict[str, A
         if filt is not None:
             res = learning_criterion(member, filt, **({} if q is None else {"q_filter": q}))
             row["criterion"] = float(res.value)
-            row["criterion_lower"] = float(getattr(res, "sampled_max", res.value))
+            row["criterion_lower"] = _attained(res, member, filt, q)
             row["criterion_method"] = getattr(res, "method", "frf")
         return row
     if not member.is_stable():
@@ -354,6 +359,23 @@ def _evaluate(member: Any, name: str, filt: Any, q: Any, op: Any) -> dict[str, A
     for k in ("criterion", "spectral_radius", "induced_norm", "induced_norm_error", "spectral_radius_error"):
         row[k] = r.get(k)
     return row
+
+
+def _attained(res: Any, member: Any, filt: Any, q: Any) -> float:
+    r"""A value of the FRF criterion that a plant of the disc set reaches (the certificate's lower end).
+
+    SISO / SIMO: the worst case over each disc is attained (``sampled_max``). Square MIMO: the disc term
+    :math:`\bar\sigma(H_k) r_k` makes ``sampled_max`` an upper bound, not a reached value; the nominal value
+    (the measured response itself, a member of every disc) is reached. ``res.attained`` when the criterion
+    result states it."""
+    attained = getattr(res, "attained", None)
+    if attained is not None:
+        return float(attained)
+    if res.form != "mimo":
+        return float(res.sampled_max)
+    from .stability import frf_criterion_response
+
+    return float(np.max(frf_criterion_response(member, filt, q)[0]))
 
 
 def _check_periods(members: Sequence[tuple[str, Any]]) -> None:
@@ -415,8 +437,12 @@ def robust_criterion(plants: Sequence[Any] | ParametricPlantSet | Problem,
     rows = [_evaluate(m, name, filt, q, op) for name, m in members]
     frf = [_is_frf(m) for _, m in members]
     method = "frf-discs" if all(frf) else ("members" if not any(frf) else "members + frf-discs")
+    note = ""
+    if op is not None and op.tags().linear and any(frf):  # FRF data have no lifted trial: no induced norm on them
+        note = ("; no induced norm is certified over this set: the FRF members have no lifted trial matrices (only"
+                " the frequency criterion covers them)")
     return _from_rows(rows, method, tolerance, N=None if op is None else op.lifted_.N,
-                      design=type(op).__name__ if op is not None else getattr(filt, "name", "") or "")
+                      design=type(op).__name__ if op is not None else getattr(filt, "name", "") or "", note=note)
 
 
 def _members(plants: Any, T: float | None, include_model: bool) -> list[tuple[str, Any]]:
@@ -450,7 +476,7 @@ def _members(plants: Any, T: float | None, include_model: bool) -> list[tuple[st
 
 
 def _from_rows(rows: list[dict[str, Any]], method: str, tolerance: float, N: int | None, design: str = "",
-               assumption: str | None = None) -> RobustCertificate:
+               assumption: str | None = None, note: str = "") -> RobustCertificate:
     """The certificate of a finite set from its members' rows (exact per member: the worst is the largest)."""
     have_crit = all(r.get("criterion") is not None for r in rows)
     have_norm = all(r.get("induced_norm") is not None for r in rows)
@@ -476,6 +502,7 @@ def _from_rows(rows: list[dict[str, Any]], method: str, tolerance: float, N: int
                       }.get(method, "members exact; FRF data within their discs and the FRF criterion's smoothness bound")
         if have_norm:
             assumption += "; induced norms on each member's trial of N samples (Lanczos values include their error bound)"
+    assumption += note
     return RobustCertificate(
         value=float(value), sampled_max=float(sampled), criterion=what, method=method, worst=worst,
         state=_state(float(value), float(sampled), tolerance), tolerance=float(tolerance), assumption=assumption,
@@ -587,7 +614,7 @@ def _parametric(pset: ParametricPlantSet, filt: Any, q: Any, op: Any, tolerance:
     def local_search() -> None:
         """A bounded Powell search (no derivatives) around the best sample: raises the attained worst case, so
         that fewer cells stay above it."""
-        if not d:
+        if not d or pset.local_evaluations == 0:  # scipy's Powell cannot run with maxfev = 0
             return
         k0 = keys[0]
         xbest = max(evals, key=lambda key: val(evals[key], k0))
@@ -596,9 +623,50 @@ def _parametric(pset: ParametricPlantSet, filt: Any, q: Any, op: Any, tolerance:
         opt.minimize(lambda x: -val(f(np.clip(x, 0.0, 1.0)), k0), np.asarray(xbest), method="Powell",
                      bounds=box, options={"maxfev": pset.local_evaluations, "xtol": 1e-3})
 
+    # Samples that are not corners of a cell containing them (the local search's, a hanging corner of a split
+    # neighbour, a budget cut mid-split) are slopes too: the Lipschitz model f(p) <= f(c) + sum_i s_i |p_i - c_i|
+    # must hold between p and each corner c of such a cell, else that cell's bound may lie below f(p). A violated
+    # pair raises the sampled slopes s by a common amount on the axes where p and c differ (exactly the needed
+    # slope in 1-D); with it, the averaged bound covers p (its mean over the corners is the bound with safety 1).
+    def rk(x: Sequence[float]) -> tuple[float, ...]:
+        return tuple(round(float(v), 12) for v in x)
+
+    def contains(cell: tuple[tuple[float, ...], float], p: tuple[float, ...]) -> bool:
+        lo, w = cell
+        return all(lo[i] - 1e-12 <= p[i] <= lo[i] + w + 1e-12 for i in range(d))
+
+    raised = [False]
+
+    def cover(p: tuple[float, ...], cell: tuple[tuple[float, ...], float]) -> bool:
+        """Raise the slopes so that the Lipschitz model holds between ``p`` and the cell's corners; False if
+        ``p`` is a corner (nothing to check)."""
+        cs = [rk(c) for c in corners(cell)]
+        if p in cs:
+            return False
+        for c in cs:
+            dx = np.abs(np.subtract(p, c))
+            for k in keys:
+                need, have = abs(val(evals[p], k) - val(evals[c], k)), float(slopes[k] @ dx)
+                if need > have * (1 + 1e-12) + 1e-15:
+                    slopes[k] += (need - have) / float(dx.sum()) * (dx > 0)
+                    raised[0] = True
+        return True
+
+    inside: list[list[tuple[float, ...]]] = [[] for _ in cells]  # each cell's samples that are not its corners
+    seen = {rk(c) for cell in cells for c in corners(cell)}
+
+    def sync() -> None:
+        """Every sample not yet checked, against every cell containing it (evaluated samples only, no budget)."""
+        for p in [p for p in evals if p not in seen]:
+            seen.add(p)
+            for j, cell in enumerate(cells):
+                if contains(cell, p) and cover(p, cell):
+                    inside[j].append(p)
+
     exhausted = False
     try:
         local_search()
+        sync()
         # branch and bound: split the cell whose bound is farthest above the best value found (the cells' corner
         # means cached; the bounds recomputed from them as the sampled slopes grow)
         means = [{k: float(np.mean([val(f(c), k) for c in corners(cell)])) for k in keys} for cell in cells]
@@ -609,19 +677,24 @@ def _parametric(pset: ParametricPlantSet, filt: Any, q: Any, op: Any, tolerance:
                        for j, (cell, m) in enumerate(zip(cells, means, strict=True)))
             if g <= pset.gap:
                 break
-            lo, w = cells.pop(j)
-            means.pop(j)
+            lo, w = cells[j]
             children = [(tuple(lo[i] + 0.5 * w * b[i] for i in range(d)), 0.5 * w)
                         for b in itertools.product((0, 1), repeat=d)]
-            for ch in children:
+            for ch in children:  # evaluated before the cell leaves the list: a budget cut keeps it there
                 for c in corners(ch):
                     f(c)
+            cells.pop(j)
+            means.pop(j)
+            parent_inside = inside.pop(j)
             for ch in children:
                 record_slopes(ch)
                 cells.append(ch)
                 means.append({k: float(np.mean([val(f(c), k) for c in corners(ch)])) for k in keys})
+                inside.append([p for p in parent_inside if contains(ch, p) and cover(p, ch)])
+            sync()
     except _Budget:
         exhausted = True
+    sync()
     results = {}
     for k in keys:
         upper = max([best(k)] + [bound(c, k) for c in cells])
@@ -637,6 +710,8 @@ def _parametric(pset: ParametricPlantSet, filt: Any, q: Any, op: Any, tolerance:
                   f" included, a bounded Powell search at the best, then cells split while their bound exceeded"
                   f" the best value by more than {pset.gap:g}); between samples the slope along each parameter is assumed"
                   f" at most {pset.safety:g} x the largest sampled one (Lipschitz, not proven)"
+                  + ("; samples off the grid changed faster than the grid's edges showed: the sampled slopes were"
+                     " raised to cover them" if raised[0] else "")
                   + ("; the evaluation budget ran out: the bound is the one reached" if exhausted else ""))
     if op is not None and filt is None and "induced_norm" not in keys:  # pragma: no cover - _laws refuses it
         raise CapabilityError(f"{_OWNER}: no criterion to certify")

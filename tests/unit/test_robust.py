@@ -252,7 +252,17 @@ def test_frf_discs_against_random_plants_inside_the_discs():
     assert cert.worst == data[int(np.argmax(brute))].name
     for p in plants:
         assert wb.learning_criterion(p, H).value <= cert.value
-    assert cert.value >= cert.sampled_max and "disc" in cert.assumption
+    # the upper value from the brute-force disc maxima by the Lipschitz rule written out (L = 2 x the largest slope
+    # between neighbouring points; the peak between two points (f_k + f_k+1)/2 + L dw/2; the band edges f + L gap)
+    bounds = []
+    for d in data:
+        G = d.response[:, 0, 0][:, None] + d.radius[:, None] * np.exp(1j * phi)[None, :]
+        fb = np.max(np.abs(1.0 - hz[:, None] * G), axis=1)
+        dw = np.diff(w)
+        L = 2.0 * np.max(np.abs(np.diff(fb)) / dw)
+        bounds.append(max(fb.max(), np.max(0.5 * (fb[:-1] + fb[1:]) + 0.5 * L * dw), fb[0] + L * w[0],
+                          fb[-1] + L * (np.pi / DT - w[-1])))
+    assert cert.value == pytest.approx(max(bounds), abs=1e-4) and "disc" in cert.assumption
 
 
 # ---------------------------------------------------------------------------- the study (problems/robust_servo.toml)
@@ -323,3 +333,113 @@ def test_parametric_induced_norm_bounds_a_brute_force_of_dense_norms():
     assert brute <= cert.induced_norm + 1e-12
     assert cert.induced_norm - brute <= 0.01 + 0.01
     assert cert.induced_norm_state == "converges" and cert.N == N
+
+
+# ---------------------------------------------------------------------------- review of issue 15 (items 1-3, 5, 8, 9)
+def _sine_build(a, s):
+    return first_order(a, 1.0 + 0.5 * np.sin(3 * s))
+
+
+def _sine_brute(a=0.3, g=0.5):
+    s = np.linspace(0.0, 2.0, 20001)
+    return float(closed_form(a, 1.0 + 0.5 * np.sin(3 * s), g).max())
+
+
+def test_budget_cut_mid_split_keeps_the_cell_bound():
+    """One axis, the two end points only and a budget of 2: the split's midpoint cannot be evaluated, so the bound
+    is that of the one cell [0, 2], written out from the closed form: (f0 + f1)/2 + safety/2 |f1 - f0| (the cell
+    must not be dropped: the best sample alone would be reported as exact)."""
+    pset = ParametricPlantSet(_sine_build, {"a": (0.3, 0.3), "s": (0.0, 2.0)}, n_samples=2, gap=1e-4,
+                              max_evaluations=2, local_evaluations=0)
+    cert = robust_criterion(pset, p_filter(0.5))
+    f0, f1 = (float(closed_form(0.3, 1.0 + 0.5 * np.sin(3 * s), 0.5)) for s in (0.0, 2.0))
+    assert cert.value == pytest.approx(0.5 * (f0 + f1) + 0.5 * pset.safety * abs(f1 - f0), rel=1e-9)
+    assert cert.sampled_max == pytest.approx(max(f0, f1), rel=1e-9) and cert.bound_error > 0.02
+    assert "budget ran out" in cert.assumption
+
+
+@pytest.mark.parametrize("budget", [9, 10, 11, 14])
+def test_budget_cuts_still_bound_the_brute_force(budget):
+    """Budgets that run out during the splits (3-point grid, a short local search): the bound reached is still
+    >= the dense closed-form sweep."""
+    pset = ParametricPlantSet(_sine_build, {"a": (0.3, 0.3), "s": (0.0, 2.0)}, n_samples=3, gap=1e-4,
+                              max_evaluations=budget, local_evaluations=1)
+    cert = robust_criterion(pset, p_filter(0.5))
+    assert len(cert.per_member) == budget and cert.value >= _sine_brute() - 1e-12
+
+
+@pytest.mark.parametrize(("n", "local"), [(2, 3), (3, 3)])
+def test_local_search_samples_steeper_than_the_grid_raise_the_slopes(n, local):
+    """Few grid points and a short Powell search: the search finds values above the grid cells' Lipschitz bounds
+    (the grid's slopes are too small). Those samples must raise the slopes (and the branch and bound go on), so
+    the certificate is >= the dense closed-form sweep and within its gap of it."""
+    pset = ParametricPlantSet(_sine_build, {"a": (0.3, 0.3), "s": (0.0, 2.0)}, n_samples=n, gap=1e-4,
+                              local_evaluations=local)
+    cert = robust_criterion(pset, p_filter(0.5))
+    brute = _sine_brute()
+    assert brute <= cert.value + 1e-12 and cert.value - brute <= 1e-4 + 1e-9
+    assert "slopes were raised" in cert.assumption
+
+
+def test_no_local_search_is_allowed():
+    """local_evaluations = 0: no Powell search (scipy cannot run one with maxfev = 0); grid and branch and bound
+    alone, against the 40 x 40 closed-form brute force of the first test."""
+    pset = ParametricPlantSet(first_order, {"a": (0.2, 0.6), "b": (0.8, 1.2)}, n_samples=5, gap=0.02,
+                              local_evaluations=0)
+    cert = robust_criterion(pset, p_filter(0.5))
+    A, B = np.meshgrid(np.linspace(0.2, 0.6, 40), np.linspace(0.8, 1.2, 40))
+    brute = float(closed_form(A, B, 0.5).max())
+    assert brute <= cert.value + 1e-12 and cert.value - brute <= pset.gap + 1e-9
+
+
+def test_tiny_parameters_are_distinct_plants():
+    """Parameters below 1e-15 are distinct points of the box (a cache keyed on rounded values merged them: one
+    plant, zero slopes, a false exact bound). b = 0.5 + s 1e15 for s in [0, 4e-16]: b in [0.5, 0.9]; the
+    certificate is >= the closed form at both ends."""
+    def build(s):
+        return first_order(0.5, 0.5 + s * 1e15)
+
+    pset = ParametricPlantSet(build, {"s": (0.0, 4e-16)}, n_samples=3)
+    assert pset.plant(s=0.0) is not pset.plant(s=4e-16)
+    cert = robust_criterion(pset, p_filter(0.5))
+    ends = [float(closed_form(0.5, b, 0.5)) for b in (0.5, 0.9)]
+    assert cert.value >= max(ends) - 1e-12 and cert.sampled_max == pytest.approx(max(ends), rel=1e-9)
+
+
+def test_mimo_data_with_a_radius_is_not_failed_by_its_upper_bound():
+    """Square MIMO data G_k = g_k I (g = 1 + 0.05 cos wT), H = diag(0.1, 0.9), disc radius 0.2: the exact worst
+    case over the ball sigma(Delta) <= r at each point is max_x ||M x|| + r ||H x|| (M = I - G H; a rank-one Delta
+    of norm r attains it; M, H real diagonal, so a sweep of the real unit vectors is exact), about 0.93 < 1. The
+    disc bound sigma(M) + sigma(H) r (1.075) is an upper bound only: the certificate's attained end must not
+    exceed the true worst case nor fall below the nominal value, and the state is marginal (bound above 1, no
+    member reaching 1), not fails."""
+    from workbench.frf import MeasuredFRF
+
+    w = np.linspace(0.0, np.pi / DT, 50)
+    g = 1.0 + 0.05 * np.cos(w * DT)
+    rows = [wb.LearningFilter.from_fir([[0.1], [0.0]], 0, DT), wb.LearningFilter.from_fir([[0.0], [0.9]], 0, DT)]
+    data = MeasuredFRF(w, np.eye(2)[None] * g[:, None, None] + 0j, DT, radius=np.full(50, 0.2), name="d")
+    cert = robust_criterion([data], rows)
+    th = np.linspace(0.0, np.pi / 2, 20001)
+    truth = max(float(np.max(np.hypot((1 - 0.1 * gk) * np.cos(th), (1 - 0.9 * gk) * np.sin(th))
+                             + 0.2 * np.hypot(0.1 * np.cos(th), 0.9 * np.sin(th)))) for gk in g)
+    assert truth < 1 - MARGIN < 1 + MARGIN < cert.value
+    assert cert.sampled_max <= truth + 1e-12
+    # at least the nominal sigma(M) = max(1 - 0.1 g, |1 - 0.9 g|) (the measured response itself is a member)
+    assert cert.sampled_max >= float(np.max(np.maximum(1 - 0.1 * g, np.abs(1 - 0.9 * g)))) - 1e-12
+    assert cert.state == "marginal"
+
+
+def test_mixed_set_with_an_operator_says_the_induced_norm_is_not_certified():
+    """A plant and FRF data with a designed P-type law: the data have no lifted trial, so no induced norm over the
+    set; the certificate says so (the frequency criterion still equals the per-member maximum)."""
+    from workbench.frf import MeasuredFRF
+
+    model = first_order(0.5, 1.0, "model")
+    op = wb.PType(gain=0.5).design(wb.lift(model, 30))
+    w = np.linspace(0.0, np.pi / DT, 100)
+    data = MeasuredFRF.from_plant(first_order(0.3, 1.0), w, name="data")
+    cert = robust_criterion([model, data], op)
+    assert cert.induced_norm is None and "no induced norm is certified" in cert.assumption
+    assert cert.value == pytest.approx(max(wb.learning_criterion(model, op.filter_).value,
+                                           wb.learning_criterion(data, op.filter_).value), rel=1e-12)

@@ -279,7 +279,8 @@ def _findings(prob: Problem, certs: dict[str, RobustCertificate], pset: Parametr
                      " the samples, not a proof that the vertices decide (the bound covers the whole box).")
     for n, c in certs.items():
         if c.state == "converges":
-            lines.append(f"- {n}: certified over the box, {c.criterion} <= {c.value:.4g} (margin {c.margin:.3g}; the"
+            lines.append(f"- {n}: certified over the box under the assumption stated (the Lipschitz slope bound, not"
+                         f" proven), {c.criterion} <= {c.value:.4g} (margin {c.margin:.3g}; the"
                          f" worst member found reaches {c.sampled_max:.4g}, so the bound's slack is {c.bound_error:.3g}).")
         elif c.state == "fails":
             lines.append(f"- {n}: a member of the box ({_worst(c.worst)}) reaches {c.criterion} = {c.sampled_max:.4g}"
