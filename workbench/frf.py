@@ -17,7 +17,8 @@ File formats (:func:`load_frf`, :meth:`MeasuredFRF.save`)
 
 **CSV** (parsed with numpy): lines starting with ``#`` are comments; a comment ``# dt = 0.001`` gives
 the sampling period in seconds (it may instead be passed as ``dt=``; both given and different is an
-error). The first non-comment line is the header, comma-separated, in any order:
+error; a comment that starts like one, ``# dt = 1 ms`` or ``#dt: 0.001``, is refused rather than read as plain
+text). The first non-comment line is the header, comma-separated, in any order:
 
 - ``omega`` (rad/s) **or** ``f_hz`` (Hz, :math:`\omega = 2\pi f`), exactly one of them;
 - ``re_<out>_<in>`` and ``im_<out>_<in>`` for every output/input pair, **1-based** indices
@@ -25,14 +26,15 @@ error). The first non-comment line is the header, comma-separated, in any order:
   pair up to them must be present;
 - ``radius`` (optional): the disc radius :math:`r_k \ge 0` per frequency.
 
-Each following line is one frequency. Unknown or repeated columns, a missing pair, a non-numeric or
+Each following line is one frequency. Unknown or repeated columns (also the same pair spelled twice,
+``re_1_1`` and ``re_01_1``), a missing pair, a non-numeric or
 non-finite entry, frequencies not strictly increasing, negative or beyond the Nyquist frequency
 :math:`\pi/T` (within a relative ``1e-12``), or a negative radius raise an error naming the file,
 the column and the line.
 
 **NPZ** (``numpy.savez``): arrays ``omega`` ``(nw,)`` rad/s, ``response`` ``(nw, ny, nu)`` complex (a
-``(nw,)`` array is taken as SISO), optional ``radius`` ``(nw,)`` and ``dt`` (a scalar). Loaded with
-``allow_pickle=False``.
+``(nw,)`` array is taken as SISO), optional ``radius`` ``(nw,)`` and ``dt`` (a real scalar). Loaded with
+``allow_pickle=False`` (an object array is a :class:`ProblemError`).
 
 Identified plants
 -----------------
