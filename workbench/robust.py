@@ -31,7 +31,9 @@ How the worst case is found, and what the number is (``RobustCertificate.method`
   .. math:: f(p) \le f(c) + \sum_i L_i |p_i - c_i| \ \forall c
      \;\Rightarrow\; f(p) \le \frac{1}{2^d} \sum_{c \in \text{corners}} f(c) + \tfrac12 \sum_i L_i w_i
 
-  with :math:`L_i` = ``safety`` times the largest slope between axis-neighbouring samples. **Assumption**
+  with :math:`L_i` = ``safety`` times the largest slope between axis-neighbouring samples, raised where a sample
+  inside a cell (the local search's, a neighbour's split point) changes faster against the cell's corners than
+  these slopes allow (so that every sample lies below its cells' bounds). **Assumption**
   (not proven): the criterion's slope along each parameter never exceeds ``safety`` times the largest one
   sampled. The criterion is not claimed convex or affine in the parameters, so vertices alone are not
   claimed exact.
