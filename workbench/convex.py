@@ -206,6 +206,21 @@ class ConstraintFamily:
     offset: Callable[[np.ndarray, np.ndarray], np.ndarray]
     equality: bool = False
 
+    def __post_init__(self) -> None:
+        # the solvers pose equality rows from ``lower`` alone: both sides must say the same, on every row
+        if not self.equality:
+            return
+        lo, hi = np.asarray(self.lower, dtype=float), np.asarray(self.upper, dtype=float)
+        if lo.shape != hi.shape:
+            raise DimensionError(f"ConstraintFamily {self.name!r}: equality rows need lower and upper of one shape;"
+                                 f" got {lo.shape} and {hi.shape}")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise NonFiniteError(f"ConstraintFamily {self.name!r}: equality rows need finite sides on every row")
+        if not np.array_equal(lo, hi):
+            i = int(np.argmax(lo.ravel() != hi.ravel()))
+            raise ArgumentError(f"ConstraintFamily {self.name!r}: equality rows need lower == upper on every row;"
+                                f" row {i} has {lo.ravel()[i]:.6g} and {hi.ravel()[i]:.6g}")
+
 
 @dataclass(frozen=True, eq=False)
 class QuadraticProgramme:

@@ -277,19 +277,33 @@ def test_study_reference_passes_through_the_targets():
 
 
 def test_study_target_map_predicts_the_true_machine():
-    """The study's least-energy map M = I - beta G'_P G_P^+ (lifted algebra) against five simulated trials of the
-    unbounded law on the true two-mass loop."""
+    """The study's least-energy map M = I - beta G'_P G_P^+ against the same map built here from scipy's impulse
+    responses of the model and true loops (not workbench.lifted), and against five trials of the unbounded law
+    simulated here by those impulse-response matrices (not run_trials)."""
     from workbench.studies import point_to_point as study
 
     st = study.setup()
     (_, M), _ = study.target_maps(st)
+    n, r = st["N"], st["model"].r
+
+    def lifted_G(loop) -> np.ndarray:  # y(i + r) against u(l), from scipy's impulse response of the loop
+        _, (h,) = sig.dimpulse((loop.A, loop.B, loop.C, loop.D, loop.dt), n=n + r)
+        h = h.ravel()
+        idx = np.arange(n)[:, None] + r - np.arange(n)[None, :]
+        return np.where(idx >= r, h[np.clip(idx, 0, None)], 0.0)  # causal: u(l) acts on y(i + r) for l <= i
+
+    Gm, Gt = lifted_G(st["model"].plant), lifted_G(st["true"].plant)
     op = PointToPoint(points=st["points"], windows=st["windows"], targets=st["targets"], gain=st["gain"])
     op.design(st["model"], st["reference"])
-    h = run_trials(st["true"], op, st["reference"], n_trials=5)
-    eps = op.targets_[:, 0] - h.y[0][op.samples_, 0]
-    for k in range(1, 5):
-        eps = M @ eps
-        np.testing.assert_allclose(op.targets_[:, 0] - h.y[k][op.samples_, 0], eps, rtol=0, atol=1e-7)
+    rows = op.samples_
+    M_ref = np.eye(rows.size) - st["gain"] * Gt[rows] @ np.linalg.pinv(Gm[rows])
+    np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-8 * np.abs(M_ref).max())
+    u = np.zeros((n, 1))
+    eps = op.targets_[:, 0] - (Gt @ u[:, 0])[rows]
+    for _ in range(4):
+        u = op.update(u, st["reference"] - Gt @ u)
+        eps = M_ref @ eps
+        np.testing.assert_allclose(op.targets_[:, 0] - (Gt @ u[:, 0])[rows], eps, rtol=0, atol=1e-7)
 
 
 @pytest.mark.slow
@@ -310,7 +324,7 @@ def test_study_report_builds_and_keeps_the_bounds(tmp_path):
 
 def test_two_outputs_targets_per_channel_and_dependent_rows():
     """Targets of a single-input, two-output plant as (ny,) rows; outputs that are multiples of each other make the
-    target rows dependent, which the design names."""
+    target rows dependent: consistent targets are met, inconsistent ones are infeasible at the update."""
     A, B = [[0.9, 0.1], [0.0, 0.7]], [[0.0], [1.0]]
     two = Plant.from_ss(A, B, [[1.0, 0.0], [0.0, 1.0]], dt=DT)
     tr = lift(two, 30)
@@ -318,6 +332,59 @@ def test_two_outputs_targets_per_channel_and_dependent_rows():
     u1 = op.update(np.zeros((30, 1)), np.zeros((30, 2)))
     y = tr.response(u1)
     np.testing.assert_allclose(y[op.samples_], [[1.0, 0.2], [0.5, -0.1]], rtol=0, atol=1e-9)
+    # second output = 2 x the first: the two target rows of a sample are dependent. Consistent targets (y2 = 2 y1)
+    # are met, against numpy's lstsq minimum-norm solution of the stacked rows; inconsistent ones are infeasible at
+    # the update, with the tolerance named
     same = Plant.from_ss(A, B, [[1.0, 0.0], [2.0, 0.0]], dt=DT)
-    with pytest.raises(InfeasibleError, match="dependent"):
-        PointToPoint(points=[0.15]).design(lift(same, 30))
+    trs = lift(same, 30)
+    op = PointToPoint(points=[0.15], targets=[[1.0, 2.0]]).design(trs, np.zeros((30, 2)))
+    u1 = op.update(np.zeros((30, 1)), np.zeros((30, 2)))
+    # the lifted two-output G by hand from the Markov parameters: C B = 0, C A B != 0 (relative degree 2), so the
+    # output sample i (at (i + 2) T) is sum_j C A^(i + 1 - j) B u(j)
+    An, Bn, Cn = np.array(A), np.array(B), np.array([[1.0, 0.0], [2.0, 0.0]])
+    assert not np.any(Cn @ Bn) and np.all(Cn @ An @ Bn) and trs.r == 2
+    Gs = np.zeros((60, 30))
+    for i in range(30):
+        for j in range(i + 1):
+            Gs[2 * i:2 * i + 2, j] = (Cn @ np.linalg.matrix_power(An, i + 1 - j) @ Bn).ravel()
+    want = np.linalg.lstsq(Gs[op.rows_], [1.0, 2.0], rcond=None)[0]
+    np.testing.assert_allclose(u1.ravel(), want, rtol=0, atol=1e-9 * np.abs(want).max())
+    np.testing.assert_allclose(trs.response(u1)[op.samples_], [[1.0, 2.0]], rtol=0, atol=1e-9)
+    bad = PointToPoint(points=[0.15], targets=[[1.0, 1.0]]).design(trs, np.zeros((30, 2)))
+    with pytest.raises(InfeasibleError, match=r"dependent.*rank 1.*inconsistent.*> 1e-08"):
+        bad.update(np.zeros((30, 1)), np.zeros((30, 2)))
+
+
+def test_windows_outside_the_trial_are_refused_not_clipped():
+    """The output grid runs from 0.01 s to 0.60 s: a window reaching past either end is named, not cut to the trial."""
+    tr = lift(MODEL, N)
+    for w in [(0.45, 5.0), (-0.1, 0.05), (0.59, 0.6000001)]:
+        with pytest.raises(OutOfRangeError, match=r"windows\[0\].*outside the trial"):
+            PointToPoint(windows=[w]).design(tr)
+    op = PointToPoint(windows=[(0.55, 0.6)]).design(tr)  # up to the last sample: every sample of 0.55..0.60 s
+    np.testing.assert_array_equal(op.samples_, np.arange(54, 60))
+
+
+def test_norm_optimal_without_a_definite_input_weight_is_refused():
+    """The error weighted at m < N samples leaves G_P^T Q G_P singular: R = 0 with no S has no unique input."""
+    with pytest.raises(OutOfRangeError, match="R .or R . S. must be positive definite"):
+        law(criterion="norm_optimal", R=0.0)
+    with pytest.raises(OutOfRangeError, match="positive definite"):
+        law(criterion="norm_optimal", R=np.diag([1.0, 0.0]).reshape(1, 2, 2).repeat(3, axis=0))
+    law(criterion="norm_optimal", R=0.0, S=1e-3)  # S makes the sum definite
+    law(criterion="energy", R=0.0)  # the energy law's S (default 1) is definite
+
+
+def test_equality_families_need_equal_finite_sides():
+    """cvxpy and PIQP pose an equality row from its lower side alone: a family whose sides differ is refused."""
+    from workbench.convex import ConstraintFamily
+    from workbench.exceptions import NonFiniteError
+
+    A = np.eye(2)
+    with pytest.raises(ArgumentError, match="lower == upper.*row 1"):
+        ConstraintFamily("t", A, np.zeros(2), np.array([0.0, 1.0]), lambda u, e: 0.0, equality=True)
+    with pytest.raises(NonFiniteError, match="finite"):
+        ConstraintFamily("t", A, np.array([0.0, -np.inf]), np.array([0.0, np.inf]), lambda u, e: 0.0, equality=True)
+    with pytest.raises(DimensionError, match="one shape"):
+        ConstraintFamily("t", A, np.zeros(2), np.zeros(3), lambda u, e: 0.0, equality=True)
+    ConstraintFamily("t", A, np.zeros(2), np.array([0.0, 1.0]), lambda u, e: 0.0)  # inequalities: any sides

@@ -17,16 +17,18 @@ solver paths of :class:`~workbench.operators.norm_optimal.NormOptimal`:
 
   with input and slew-rate bounds :math:`\mathcal U`. The model's prediction is corrected by the measured
   error each trial (:math:`y_{k+1} \approx y_k + G (u_{k+1} - u_k)`, only the *increment* comes from the
-  model), so the targets are met on the true plant in the limit. Unbounded, with ``R = 0`` and ``S = I``,
-  the update is :math:`u_{k+1} = \Pi u_k + \beta G_P^+ \varepsilon_k` (:math:`G_P^+ = G_P^T (G_P G_P^T)^{-1}`,
+  model). Unbounded, with ``R = 0`` and ``S = I``, the update is
+  :math:`u_{k+1} = \Pi u_k + \beta G_P^+ \varepsilon_k` (:math:`G_P^+ = G_P^T (G_P G_P^T)^{-1}`,
   :math:`\Pi = G_P^+ G_P`), and on a plant :math:`G'` the target error obeys
-  :math:`\varepsilon_{k+1} = (I - \beta G'_P G_P^+)\,\varepsilon_k`: for a gain mismatch :math:`G' = \gamma G`
-  it contracts by :math:`|1 - \beta\gamma|` per trial. This is the inverse-model point-to-point update with
-  input energy as the auxiliary objective of Owens, Freeman and Chu (2014), "An inverse-model approach to
-  multivariable norm optimal iterative learning control with auxiliary optimisation", Int. J. Control
-  87(8); the bounded programme is the constrained point-to-point setting of Freeman and Tan (2013),
-  "Iterative learning control with mixed constraints for point-to-point tracking", IEEE Trans. Control
-  Systems Technology 21(3).
+  :math:`\varepsilon_{k+1} = (I - \beta G'_P G_P^+)\,\varepsilon_k` when :math:`u_k` lies in the row space of
+  :math:`G_P` (then :math:`\Pi u_k = u_k`; e.g. from :math:`u_1 = 0`, since every update stays there). The
+  targets are met on the true plant in the limit when the spectral radius of that map is below 1: for a gain
+  mismatch :math:`G' = \gamma G` it contracts by :math:`|1 - \beta\gamma|` per trial. This is the
+  inverse-model point-to-point update with input energy as the auxiliary objective of Owens, Freeman and
+  Chu (2014), "An inverse-model approach to multivariable norm optimal iterative learning control with
+  auxiliary optimisation", Int. J. Control 87(8); the bounded programme is the constrained point-to-point
+  setting of Freeman and Tan (2013), "Iterative learning control with mixed constraints for point-to-point
+  tracking", IEEE Trans. Control Systems Technology 21(3).
 * **norm-optimal point-to-point** (``criterion="norm_optimal"``; Freeman, Cai, Rogers and Lewin (2011),
   "Iterative learning control for multiple point-to-point tracking application", IEEE Trans. Control
   Systems Technology 19(3)): NOILC with the error weighted at the selected samples only,
@@ -91,13 +93,20 @@ from ..structured_qp import PIQPProgramme
 from .norm_optimal import FORMULATIONS, BoundsLike, NormOptimal, Weight, check_bounds, check_weight
 from .registry import register
 
-__all__ = ["CRITERIA", "TARGET_FAMILY", "TIME_TOLERANCE", "PointToPoint", "TargetKKT"]
+__all__ = ["CONSISTENCY_TOLERANCE", "CRITERIA", "RANK_TOLERANCE", "TARGET_FAMILY", "TIME_TOLERANCE", "PointToPoint",
+           "TargetKKT"]
 
 CRITERIA = ("energy", "norm_optimal")
 #: A point's time may differ from its output sample's by this fraction of the sampling period.
 TIME_TOLERANCE = 1e-6
 #: The name of the equality rows of the targets in the programme (and in infeasibility messages).
 TARGET_FAMILY = "target points"
+#: :class:`TargetKKT`: an eigenvalue of :math:`G_P W^{-1} G_P^T` at most this fraction of the largest is zero
+#: (the target rows dependent on the model).
+RANK_TOLERANCE = 1e-12
+#: :class:`TargetKKT` with dependent rows: the targets are inconsistent (infeasible) when the part of the
+#: right-hand side outside :math:`\mathrm{range}(G_P)` exceeds this fraction of its size.
+CONSISTENCY_TOLERANCE = 1e-8
 
 
 def _times(owner: str, name: str, value: object) -> list[float]:
@@ -130,6 +139,23 @@ def _windows(owner: str, value: object) -> list[tuple[float, float]]:
     return out
 
 
+def _definite(R: Weight, S: Weight | None) -> bool:
+    """True when ``R`` (+ ``S``) is positive definite in every block (scalar, diagonal, matrix or per-sample blocks)."""
+    total = np.asarray(R, dtype=float)
+    if S is not None:
+        s = np.asarray(S, dtype=float)
+        try:
+            total = total + s if total.ndim == s.ndim or min(total.ndim, s.ndim) == 0 else None
+        except ValueError:
+            total = None
+        if total is None:  # shapes that do not add here: either one definite is enough
+            return _definite(R, None) or _definite(S, None)
+    if total.ndim <= 1 or total.shape[-1] != total.shape[-2]:  # scalar, diagonal, per-sample diagonals
+        return bool(np.all(total > 0))
+    blocks = total.reshape(-1, total.shape[-2], total.shape[-1])
+    return bool(np.all(np.linalg.eigvalsh(0.5 * (blocks + np.swapaxes(blocks, 1, 2))).min(axis=1) > 0))
+
+
 class TargetKKT:
     r"""The energy law without bounds: one linear KKT system in the :math:`m` target multipliers.
 
@@ -142,7 +168,11 @@ class TargetKKT:
     with :math:`W = S + R` (block diagonal, positive definite) and :math:`a = -W^{-1} S u_k` (Boyd and
     Vandenberghe, *Convex Optimization*, section 10.1.1, the KKT system of an equality-constrained QP,
     eliminated for the block-diagonal Hessian). The rows of :math:`G_P` are adjoint runs of the model on unit
-    errors (``lifted.apply_adjoint``, O(N) each); the :math:`m \times m` matrix is factored once at design. The
+    errors (``lifted.apply_adjoint``, O(N) each); the :math:`m \times m` matrix is factored once at design, by
+    its eigendecomposition: dependent target rows (rank of :math:`G_P` below :math:`m`, :data:`RANK_TOLERANCE`)
+    are solved with the pseudo-inverse (:math:`\Delta u` is unique all the same) and refused
+    (:class:`~workbench.exceptions.InfeasibleError`, at ``solve``) only when the right-hand side is outside
+    :math:`\mathrm{range}(G_P)` by more than :data:`CONSISTENCY_TOLERANCE` of its size. The
     solution is returned in the programme's own variables (the states of the sparse formulation from its
     dynamics, their multipliers from stationarity), so :func:`~workbench.convex.kkt_certificate` checks it like
     a solver's.
@@ -163,14 +193,12 @@ class TargetKKT:
         WiGt = np.einsum("nij,njm->nim", Winv, GPt.reshape(N, nu, m)).reshape(N * nu, m)
         K = GPt.T @ WiGt
         K = 0.5 * (K + K.T)
-        eig = np.linalg.eigvalsh(K)
-        if not eig.min() > 1e-12 * max(float(eig.max()), np.finfo(float).tiny):
-            rank = int(np.sum(eig > 1e-12 * max(float(eig.max()), np.finfo(float).tiny)))
-            raise InfeasibleError(f"{owner}: the {m} target rows are dependent on the model (G_P has rank {rank}):"
-                                  " some targets cannot be set independently by the input; drop a point or a channel")
-        self.qp, self.beta, self.rows = qp, beta, rows
+        eig, V = np.linalg.eigh(K)  # rank revealing: K = V diag(eig) V^T, range(K) = range(G_P)
+        keep = eig > RANK_TOLERANCE * max(float(eig.max()), np.finfo(float).tiny)
+        self.rank = int(keep.sum())
+        self.qp, self.beta, self.rows, self._owner = qp, beta, rows, owner
         self._GPt, self._WiGt, self._WiS = GPt, WiGt, Winv @ np.asarray(S)
-        self._cho = sla.cho_factor(K, lower=True, check_finite=False)
+        self._V, self._inv_eig = V[:, keep], 1.0 / eig[keep]  # K^+ = V_r diag(1/eig_r) V_r^T
         self._N, self._nu = N, nu
         if qp.A_eq is not None and qp.A_eq.shape[0]:
             A = sp.csr_matrix(qp.A_eq)
@@ -185,7 +213,17 @@ class TargetKKT:
         t0 = time.perf_counter()
         qp, N, nu = self.qp, self._N, self._nu
         a = -np.einsum("nij,nj->ni", self._WiS, u.reshape(N, nu)).ravel()
-        lam = sla.cho_solve(self._cho, self.beta * e[self.rows] - self._GPt.T @ a, check_finite=False)
+        b = self.beta * e[self.rows] - self._GPt.T @ a
+        coef = self._V.T @ b
+        miss = float(np.linalg.norm(b - self._V @ coef))  # the part of b outside range(G_P)
+        scale = float(np.linalg.norm(self.beta * e[self.rows]) + np.linalg.norm(self._GPt.T @ a))
+        if self.rank < self.rows.size and miss > CONSISTENCY_TOLERANCE * max(scale, np.finfo(float).tiny):
+            raise InfeasibleError(
+                f"{self._owner}: the {self.rows.size} target rows are dependent on the model (G_P has rank {self.rank})"
+                f" and this trial's targets are inconsistent with them (residual {miss:.3g}, relative"
+                f" {miss / max(scale, np.finfo(float).tiny):.3g} > {CONSISTENCY_TOLERANCE:g}): no input meets them;"
+                " drop a point or a channel")
+        lam = self._V @ (self._inv_eig * coef)  # the least-norm multipliers; du is unique all the same
         du = a + self._WiGt @ lam
         fam = qp.families[-1]
         nu_f = -2.0 * lam  # the gradient of the objective is 2 G_P^T lambda; stationarity: grad + A_f^T nu_f = 0
@@ -268,7 +306,17 @@ class PointToPoint(NormOptimal):
     ------
     InfeasibleError
         (from ``update``) The targets cannot be reached within the bounds on the model; the message names
-        the families in conflict (``input bounds and target points``).
+        the families in conflict (``input bounds and target points``); or, unbounded, the target rows are
+        dependent on the model and the targets inconsistent with them.
+    OutOfRangeError
+        A point or window outside the trial (at design); ``criterion="norm_optimal"`` without a positive
+        definite ``R`` (or ``R + S``).
+
+    Notes
+    -----
+    Tags: the energy law is tagged ``constrained`` even without bounds (its targets are equality rows of a
+    programme, solved by :class:`TargetKKT`), and every law ``uses_reference``, though without ``targets``
+    the reference is informational: the target error is then the trial's error at the selected samples.
     """
 
     _tags = {"causal": False, "uses_reference": True}
@@ -318,6 +366,10 @@ class PointToPoint(NormOptimal):
         for name, v in (("Q", Q), ("R", R), ("S", S)):
             if v is not None:
                 check_weight(owner, name, v)
+        if criterion == "norm_optimal" and not _definite(1e-4 if R is None else R, S):
+            raise OutOfRangeError(f"{owner}: criterion 'norm_optimal' weighs the error at the targets only, so G_P^T Q G_P"
+                                  " is singular: R (or R + S) must be positive definite for a unique input; got"
+                                  f" R = {R!r}, S = {S!r}"[:400])
         for name, v in (("bounds", bounds), ("rate_bounds", rate_bounds)):
             check_bounds(owner, name, v)
         if not isinstance(solver, str):
@@ -364,6 +416,8 @@ class PointToPoint(NormOptimal):
             entries.append(np.array([i]))
             labels.append(f"points[{j}]")
         for j, (a, b) in enumerate(_windows(owner, self.windows) if self.windows is not None else []):
+            if not (t[0] - tol <= a and b <= t[-1] + tol):
+                raise OutOfRangeError(f"{owner}: windows[{j}] = ({a:.6g} s, {b:.6g} s) reaches outside the trial: {span}")
             idx = np.flatnonzero((t >= a - tol) & (t <= b + tol))
             if idx.size == 0:
                 raise OutOfRangeError(f"{owner}: windows[{j}] = ({a:.6g} s, {b:.6g} s) holds no output sample: {span}")
