@@ -27,6 +27,7 @@ import numpy as np
 
 import workbench as wb
 
+from ..exceptions import ProblemError
 from ..problems import Problem, as_problem
 
 __all__ = ["PROBLEM", "REPORT", "LoopTrial", "build_report", "check", "feedforward_gains", "septic", "study"]
@@ -109,7 +110,10 @@ def _setup(prob: Problem) -> dict[str, Any]:
     r2 = septic(t, **nr)[:, None]
     trials = {(w, i): tr for w, p in (("model", model), ("true", true))
               for i, tr in LoopTrial.loops(p, K, T, N, {1: r1, 2: r2}, w).items()}
-    assert all(tr.r == 1 for tr in trials.values())  # the output grid above
+    bad = sorted({tr.r for tr in trials.values()} - {1})
+    if bad:
+        raise ProblemError(f"basis_functions: the loop must have relative degree 1 (its output grid is (i + 1) T);"
+                           f" the problem's loops have {bad}")
     two = {k: float(prob.get(f"two_mass.{k}")) for k in ("Jm", "Jl", "Jl_true", "k", "c", "bm", "bl")}
     args = {k: two[k] for k in ("Jm", "k", "c", "bm", "bl")}
     return {"T": T, "N": N, "r1": r1, "r2": r2, "trials": trials, "new_reference": nr,
@@ -225,15 +229,20 @@ feedforward the loop's error is ||e||_2 = {fb1:.4g} on the first move and {fb2:.
                      h2.l2_error[0] / fb2, h2.l2_error[-1]])
     b_new = runs["basis ILC (inverse)"]["h2"].l2_error[0] / fb2
     n_new = runs["NOILC"]["h2"].l2_error[0] / fb2
+    no_end, b_end = runs["NOILC"]["h1"].l2_error[-1], runs["basis ILC (inverse)"]["h1"].l2_error[-1]
+    carry = ("the coefficients carry over" if b_new < min(n_new, 1.0) else
+             "the coefficients do not carry over better than " + ("NOILC's input" if b_new >= n_new else "no feedforward"))
+    span = (f"{len(names)} coefficients cannot represent every sample" if no_end < b_end else
+            f"{len(names)} coefficients do as well as one free input per sample here")
     rep.section("Errors on both moves (true machine)", markdown_table(
         ["law", "||e_1|| move 1", f"||e_{n1}|| move 1", f"sup|e_{n1}| move 1", "||e_1|| new move",
          "sup|e_1| new move", "||e_1|| new / no feedforward", f"||e_{n2}|| new move"], rows) + f"""
 
 On the new move the first trial of the basis law (inverse step) has
-{b_new * 100:.3g} % of the feedforward-free error: the coefficients carry over. NOILC's first trial has
+{b_new * 100:.3g} % of the feedforward-free error: {carry}. NOILC's first trial has
 {n_new * 100:.3g} % of it: the input it learned belongs to the old move{' and is worse than none' if n_new > 1 else ''};
-it needs its trials again. On the move it was trained on, NOILC ends at ||e|| = {runs['NOILC']['h1'].l2_error[-1]:.3g}
-against {runs['basis ILC (inverse)']['h1'].l2_error[-1]:.3g}: {len(names)} coefficients cannot represent every sample.
+it needs its trials again. On the move it was trained on, NOILC ends at ||e|| = {no_end:.3g}
+against {b_end:.3g}: {span}.
 """)
     gm, gt = s["gains_model"], s["gains_true"]
     th = runs["basis ILC (inverse)"]["theta1"]

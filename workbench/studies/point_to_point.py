@@ -136,14 +136,14 @@ def check(problem: Problem | None = None) -> list[dict]:
     from ..verdict import asymptotic_verdict
 
     st = setup(problem)
-    maps = [(name + " (target error)", M, float(np.max(np.abs(np.linalg.eigvals(M)))), float(np.linalg.norm(M, 2)))
-            for name, M in target_maps(st)]
+    maps = [(name + " (target error)", M.shape[0], float(np.max(np.abs(np.linalg.eigvals(M)))),
+             float(np.linalg.norm(M, 2))) for name, M in target_maps(st)]
     L0, _ = wb.NormOptimal(Q=st["Q"], R=st["R"]).design(st["model"]).lifted_matrices()
     lc = wb.lifted_criteria(st["true"].G, L0)
-    maps.append(("NOILC, full reference (whole error)", None, lc.spectral_radius, lc.induced_norm))
+    maps.append(("NOILC, full reference (whole error)", st["N"], lc.spectral_radius, lc.induced_norm))
     rows = []
-    for name, _, rho, norm in maps:
-        v = asymptotic_verdict(spectral_radius=rho, N=st["N"])
+    for name, size, rho, norm in maps:  # size: the dimension of the map (m target rows, or N)
+        v = asymptotic_verdict(spectral_radius=rho, N=size)
         rows.append({"design": name, "spectral_radius": rho, "induced_norm": norm, "state": v.state,
                      "reason": v.reason, "tolerance": v.tolerance})
     return rows
@@ -196,6 +196,16 @@ PID holding its own reference at rest), bounded by `{lo:g} <= u <= {hi:g}` N m; 
     by = {(r["name"], r["bounded"]): r for r in res["runs"]}
     e_b, no_b = by[("point-to-point, least energy", True)], by[("NOILC, full reference", True)]
     e_u, no_u = by[("point-to-point, least energy", False)], by[("NOILC, full reference", False)]
+    tol_t = 1e-3 * max(abs(v) for v in st["targets"])  # "meets the targets": within 0.1 % of the largest target
+    meets = e_b["target_error"][-1] <= tol_t
+    stalls = no_b["target_error"][-1] > tol_t and abs(no_b["target_error"][-1] - no_b["target_error"][-2]) \
+        <= 0.01 * no_b["target_error"][-1]
+    p2p_says = ("still meets the targets" if meets else "does not meet the targets") + \
+        f" ({e_b['target_error'][-1]:.2g} rad after {n} trials; met means within {tol_t:.2g} rad)"
+    no_says = ("stalls at" if stalls else ("ends at" if no_b["target_error"][-1] > tol_t else "also meets them, at")) + \
+        f" {no_b['target_error'][-1]:.2g} rad (trial {n - 1}: {no_b['target_error'][-2]:.2g} rad)"
+    trade = ": within the bounds it trades the target samples against the rest of the trajectory" \
+        if no_b["target_error"][-1] > e_b["target_error"][-1] else ""
     rep.section("Results on the true machine", markdown_table(
         ["law", "bounds", "target error, trial 1", "trial 2", f"trial {n}", f"energy, trial {n}",
          f"max |u|, trial {n}", "KKT residual, last solve", "backend"], rows) + f"""
@@ -203,11 +213,9 @@ PID holding its own reference at rest), bounded by `{lo:g} <= u <= {hi:g}` N m; 
 Without bounds the least-energy law reaches the targets with {e_u['energy'][-1] / no_u['energy'][-1]:.3g} times the
 feed-forward energy of NOILC on the full trajectory (its target error after {n} trials {e_u['target_error'][-1]:.2g}
 rad, NOILC's {no_u['target_error'][-1]:.2g} rad). Within the bounds (largest unbounded input:
-{max(r['max_input'][-1] for r in res['runs'] if not r['bounded']):.3g} N m) the least-energy law still meets the
-targets ({e_b['target_error'][-1]:.2g} rad after {n} trials), while NOILC, which must also follow the trajectory
-between the points, stalls at {no_b['target_error'][-1]:.2g} rad: within the bounds it trades the target samples
-against the rest of the trajectory. Every law's solves are checked by our own KKT residuals (the last solve's are
-in the table).
+{max(r['max_input'][-1] for r in res['runs'] if not r['bounded']):.3g} N m) the least-energy law {p2p_says},
+while NOILC, which must also follow the trajectory between the points, {no_says}{trade}. The last solve of
+each law is certified by our own KKT residuals (in the table).
 
 The bounded least-energy run ends with {e_b['energy'][-1]:.4g} of energy, the unbounded one with
 {e_u['energy'][-1]:.4g}: each update is the least energy on the model, corrected by the measured error, so on the
@@ -238,6 +246,9 @@ points needs more points or windows. The largest step of the input between sampl
             fig.axes[0].axhline(v, color="k", ls="--", lw=0.8)
         rep.figure(key, fig, f"Feed-forward torque of {run['name']} per trial; dashed: the bounds {lo:g} and {hi:g} N m")
     monotone = bool(np.all(np.diff(e_u["target_error"]) < 0))
+    growth = ("an induced norm above 1 lets some target errors grow in a trial before they decay"
+              if rows_check[0]["induced_norm"] > 1 else "an induced norm below 1: the 2-norm of the target error"
+              " falls in every trial")
     rep.section("Convergence on the true machine (unbounded laws)", markdown_table(
         ["design", "induced 2-norm", "verdict"],
         [[r["design"], r["induced_norm"], r["reason"]] for r in rows_check]) + f"""
@@ -247,9 +258,9 @@ For the point-to-point laws the map is that of the target error alone, `eps_(k+1
 `M = I - G'_P L_0[:, P]`, with `G'` the true machine's lifted loop. Verdicts are `marginal` within
 {rows_check[0]['tolerance']:g} of 1 (`workbench.verdict`). A radius this close to 1 is a mode that the law
 barely corrects per trial (the slow tail of the norm-optimal laws in the first figure), not a divergence.
-The least-energy map is far from normal (its induced norm {rows_check[0]['induced_norm']:.3g} against its
-radius {rows_check[0]['spectral_radius']:.3g}): some target errors grow in a trial before they decay; this run's
-target error {"fell in every trial" if monotone else "grew in some trial"} (the first figure).
+The least-energy map has induced norm {rows_check[0]['induced_norm']:.3g} and spectral radius
+{rows_check[0]['spectral_radius']:.3g}: {growth}; this run's largest target error
+{"fell in every trial" if monotone else "grew in some trial"} (the first figure).
 """)
     rep.numbers["setup"] = {"T": st["T"], "N": st["N"], "points": st["points"], "windows": st["windows"],
                             "targets": st["targets"], "bounds": [lo, hi], "samples": res["samples"],
