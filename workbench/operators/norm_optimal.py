@@ -92,6 +92,19 @@ def _bounds(owner: str, name: str, value: object) -> Bounds | None:
                             f" {type(value).__name__}")
 
 
+def check_solver_choice(owner: str, solver: object, formulation: object, solver_options: object) -> None:
+    """The constructor checks of a programme's solver, formulation and solver options (types and choices)."""
+    if not isinstance(solver, str):
+        raise ArgumentTypeError(f"{owner}: solver must be 'auto', 'PIQP' or a cvxpy solver name (a str); got"
+                                f" {type(solver).__name__}")
+    if not isinstance(formulation, str):
+        raise ArgumentTypeError(f"{owner}: formulation must be one of {FORMULATIONS}; got {type(formulation).__name__}")
+    if formulation not in FORMULATIONS:
+        raise ChoiceError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
+    if solver_options is not None and not isinstance(solver_options, Mapping):
+        raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
+
+
 def check_bounds(owner: str, name: str, value: object) -> Bounds | None:
     """Validate bounds where their shape does not need the trial: real numbers (``-inf``/``inf`` free a
     side, NaN refused)."""
@@ -228,15 +241,7 @@ class NormOptimal(LearningOperator):
         if inequalities is not None and (not isinstance(inequalities, tuple | list) or len(inequalities) != 2):
             raise ArgumentTypeError(f"{owner}: inequalities must be a pair (F, g) for F vec(u) <= g; got"
                                     f" {type(inequalities).__name__}")
-        if not isinstance(solver, str):
-            raise ArgumentTypeError(f"{owner}: solver must be 'auto', 'PIQP' or a cvxpy solver name (a str); got"
-                                    f" {type(solver).__name__}")
-        if not isinstance(formulation, str):
-            raise ArgumentTypeError(f"{owner}: formulation must be one of {FORMULATIONS}; got {type(formulation).__name__}")
-        if formulation not in FORMULATIONS:
-            raise ChoiceError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
-        if solver_options is not None and not isinstance(solver_options, Mapping):
-            raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
+        check_solver_choice(owner, solver, formulation, solver_options)
         check_q_filter(owner, q_filter)
         if q_filter is not None and self.constrained:
             raise ArgumentError(f"{owner}: q_filter with constraints: Q(u + du) would leave the set the programme"

@@ -90,7 +90,7 @@ from ..exceptions import (
 from ..filters import LearningFilter, QFilterSpec, check_q_filter
 from ..lifted import LiftedSystem, unvec, vec
 from ..structured_qp import PIQPProgramme
-from .norm_optimal import FORMULATIONS, BoundsLike, NormOptimal, Weight, check_bounds, check_weight
+from .norm_optimal import BoundsLike, NormOptimal, Weight, check_bounds, check_solver_choice, check_weight
 from .registry import register
 
 __all__ = ["CONSISTENCY_TOLERANCE", "CRITERIA", "RANK_TOLERANCE", "TARGET_FAMILY", "TIME_TOLERANCE", "PointToPoint",
@@ -372,15 +372,7 @@ class PointToPoint(NormOptimal):
                                   f" R = {R!r}, S = {S!r}"[:400])
         for name, v in (("bounds", bounds), ("rate_bounds", rate_bounds)):
             check_bounds(owner, name, v)
-        if not isinstance(solver, str):
-            raise ArgumentTypeError(f"{owner}: solver must be 'auto', 'PIQP' or a cvxpy solver name (a str); got"
-                                    f" {type(solver).__name__}")
-        if not isinstance(formulation, str):
-            raise ArgumentTypeError(f"{owner}: formulation must be one of {FORMULATIONS}; got {type(formulation).__name__}")
-        if formulation not in FORMULATIONS:
-            raise ChoiceError(f"{owner}: formulation must be one of {FORMULATIONS}; got {formulation!r}")
-        if solver_options is not None and not isinstance(solver_options, Mapping):
-            raise ArgumentTypeError(f"{owner}: solver_options must be a mapping; got {type(solver_options).__name__}")
+        check_solver_choice(owner, solver, formulation, solver_options)
         check_q_filter(owner, q_filter)
         if not self.constrained and (solver != "auto" or solver_options is not None):
             raise ArgumentError(f"{owner}: criterion 'norm_optimal' without bounds is one linear (banded KKT) solve;"
