@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: report test lint schema wheel clean
+.PHONY: report test lint schema wheel docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -44,5 +44,9 @@ wheel: $(STAMP_DEV)
 	rm -rf build  # a stale build/lib would put deleted modules in the wheel
 	$(PY) -m pip wheel . --no-deps --no-build-isolation -w dist
 
+## make docs: the documentation site (Sphinx, executed gallery) into docs/_build/html, warnings as errors
+docs: $(STAMP_DEV)
+	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
+
 clean:
-	rm -rf reports/out .pytest_cache build dist
+	rm -rf reports/out docs/_build docs/auto_examples docs/api/generated docs/sg_execution_times.rst .pytest_cache build dist
