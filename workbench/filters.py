@@ -77,6 +77,19 @@ class LearningFilter:
         :math:`F^T F`, frequency response :math:`|F|^2` (module docstring). ``num``, ``den``,
         :attr:`leads`, :meth:`impulse_response` and :meth:`causal_part` then describe the forward pass
         :math:`F`.
+
+    Examples
+    --------
+    The one-sample lead :math:`H(z) = z` (``num = [1, 0]``, ``den = [1]``) reads the next error sample: it
+    is not causal, and applied to a trial it shifts the error one sample earlier (zero past the end):
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> H = wb.LearningFilter.from_tf([1.0, 0.0], [1.0], dt=0.1)
+    >>> print(H.lead, H.is_causal, H.channels)
+    1 False 1
+    >>> print(H.apply(np.arange(5.0)[:, None]).ravel())
+    [1. 2. 3. 4. 0.]
     """
 
     num: tuple[np.ndarray, ...]
@@ -122,6 +135,18 @@ class LearningFilter:
         r"""An FIR filter :math:`H(z) = z^{\mathrm{lead}} \sum_l c_l z^{-l}` per channel.
 
         ``taps`` is ``(n_taps,)`` for one channel or ``(n_channels, n_taps)``.
+
+        Examples
+        --------
+        :math:`H(z) = z (2 - z^{-1}) = 2 z - 1`; its frequency response is :math:`H(1) = 1` at
+        :math:`\omega = 0` and :math:`H(-1) = -3` at the Nyquist frequency :math:`\pi / T`:
+
+        >>> import numpy as np
+        >>> import workbench as wb
+        >>> H = wb.LearningFilter.from_fir([2.0, -1.0], lead=1, dt=0.1)
+        >>> Hw = H.frequency_response([0.0, np.pi / 0.1])
+        >>> print(H.lead, Hw.shape, np.round(Hw[:, 0, 0].real, 6))
+        1 (2, 1, 1) [ 1. -3.]
         """
         owner = f"LearningFilter.from_fir{f' {name!r}' if name else ''}"
         c = np.atleast_2d(as_real_array(owner, "taps", taps))

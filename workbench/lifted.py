@@ -115,6 +115,20 @@ class LiftedSystem:
         Relative degree: ``u(i)`` pairs with ``y(i + r)``.
     x0 : ndarray
         Initial state of every trial (the identical-reset assumption).
+
+    Examples
+    --------
+    The response to a unit step is :math:`G u + d`; for the sampled lag :math:`1/(s + 1)` it is the exact
+    :math:`y(i + 1) = 1 - e^{-(i + 1) T}` on the output grid ``t_output``:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> trial = wb.lift(wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1), N=50)
+    >>> y = trial.response(np.ones((50, 1)))
+    >>> print(y.shape, np.round(trial.t_output[:3], 6))
+    (50, 1) [0.1 0.2 0.3]
+    >>> print(np.allclose(y[:, 0], 1 - np.exp(-trial.t_output)))
+    True
     """
 
     plant: Plant
@@ -264,6 +278,20 @@ def lift(plant: PlantLike, N: int, x0=None, *, max_samples: int | None = None) -
     ``workbench._limits.MAX_SAMPLES`` = 10**7, or ``WORKBENCH_LIMITS="N=..."``) raises ``LimitError``.
     The dense ``G`` is built only on first use, within the memory budget (``MemoryBudgetError``
     otherwise; see ``workbench.set_memory_budget``).
+
+    Examples
+    --------
+    The lag :math:`1/(s + 1)` sampled at 0.1 s over 50 samples: ``G`` is the lower-triangular Toeplitz matrix
+    of the Markov parameters :math:`h_1, h_2, ...` (relative degree 1: ``u(i)`` pairs with ``y(i + 1)``):
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> print(trial.G.shape, trial.r)
+    (50, 50) 1
+    >>> print(np.allclose(trial.G[:, 0], plant.markov(51)[1:, 0, 0]), np.allclose(trial.G, np.tril(trial.G)))
+    True True
     """
     plant = as_plant(plant, owner="lift")
     plant.require_discrete("lift")

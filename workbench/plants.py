@@ -103,6 +103,18 @@ class Plant:
     -----
     Build it with :meth:`from_ss`, :meth:`from_tf` or :meth:`from_control`. Instances are
     immutable; arrays are read-only copies.
+
+    Examples
+    --------
+    The mass-spring-damper :math:`x'' + 2 x' + x = u` with the position as output, in state space;
+    its poles are the double root of :math:`s^2 + 2 s + 1`:
+
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_ss([[0, 1], [-1, -2]], [[0], [1]], [[1, 0]])
+    >>> print(plant.nx, plant.nu, plant.ny, plant.dt)
+    2 1 1 None
+    >>> print([round(float(p.real), 6) for p in plant.poles()])
+    [-1.0, -1.0]
     """
 
     A: np.ndarray
@@ -177,6 +189,26 @@ class Plant:
         .. math:: G(\cdot) = \frac{1}{\mathrm{den}}\,(\mathrm{num}_1, \dots, \mathrm{num}_{n_y})^T.
 
         Raises ``ImproperError`` when a numerator has a higher degree than ``den``.
+
+        Examples
+        --------
+        :math:`G(s) = 1 / (s^2 + 3 s + 2)`, poles at -1 and -2; two numerators over one denominator give a
+        plant with two outputs (here position and velocity, of relative degrees 2 and 1):
+
+        >>> import workbench as wb
+        >>> g = wb.Plant.from_tf([1.0], [1.0, 3.0, 2.0])
+        >>> print(g.nx, sorted(round(float(p.real), 6) for p in g.poles()))
+        2 [-2.0, -1.0]
+        >>> two = wb.Plant.from_tf([[1.0], [1.0, 0.0]], [1.0, 3.0, 2.0])
+        >>> print(two.ny, two.relative_degrees)
+        2 [2, 1]
+
+        A numerator of higher degree has no state-space realisation:
+
+        >>> wb.Plant.from_tf([1.0, 0.0, 0.0], [1.0, 1.0])
+        Traceback (most recent call last):
+            ...
+        workbench.exceptions.ImproperError: Plant.from_tf: num[0] has degree 2 > degree 1 of den; ...
         """
         owner = f"Plant.from_tf{f' {name!r}' if name else ''}"
         den_a = np.trim_zeros(as_real_array(owner, "den", den, ndim=1), "f")
@@ -328,6 +360,16 @@ class Plant:
 
         .. math:: A_d = M^{-1}(I + A T/2),\quad B_d = M^{-1} B T,\quad C_d = C M^{-1},\quad
             D_d = D + C B_d / 2.
+
+        Examples
+        --------
+        The zero-order hold maps each pole :math:`s` to :math:`e^{s T}` (checked against numpy's ``exp``):
+
+        >>> import numpy as np
+        >>> import workbench as wb
+        >>> gd = wb.Plant.from_tf([1.0], [1.0, 3.0, 2.0]).discretize(0.1)
+        >>> print(gd.dt, np.allclose(sorted(gd.poles().real), np.exp([-0.2, -0.1])))
+        0.1 True
         """
         self.require_continuous("discretize")
         if isinstance(T, (bool, np.bool_)):
@@ -475,6 +517,22 @@ class Plant:
         Square channels use the generalised eigenvalues of the Rosenbrock pencil
         ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``; non-square systems (one input, two outputs)
         use SLICOT's ``AB08ND`` through python-control, which needs slycot.
+
+        Examples
+        --------
+        Sampling adds zeros: :math:`1/(s^2 + 3s + 2)` has none, its zero-order hold at 0.1 s has one near
+        :math:`z = -1` (the sampling zero of a relative degree 2; Astrom, Hagander and Sternby, 1984), here checked
+        against the numerator of scipy's ``cont2discrete``:
+
+        >>> import numpy as np
+        >>> from scipy.signal import cont2discrete
+        >>> import workbench as wb
+        >>> z = wb.Plant.from_tf([1.0], [1.0, 3.0, 2.0]).discretize(0.1).zeros()
+        >>> print([round(float(v.real), 4) for v in z.invariant])
+        [-0.9048]
+        >>> num, den, _ = cont2discrete(([1.0], [1.0, 3.0, 2.0]), 0.1, method="zoh")
+        >>> print(np.round(np.roots(np.trim_zeros(num[0], "f")), 4))
+        [-0.9048]
         """
         per = [_square_zeros(self.A, self.B, self.C[j : j + 1], self.D[j : j + 1])
                if self.nu == 1 else _slicot_zeros(self.output(j)) for j in range(self.ny)]
@@ -520,6 +578,19 @@ class Plant:
         """The relative degree ``r``: the first Markov parameter ``h_r`` that is non-zero.
 
         For several outputs, the smallest over the outputs (the shift of the lifted trial).
+
+        Examples
+        --------
+        A continuous :math:`1/(s^2 + 3s + 2)` has relative degree 2; its zero-order hold has 1, since
+        :math:`h_1 = C B_d` is no longer zero (the first Markov parameters show it):
+
+        >>> import workbench as wb
+        >>> g = wb.Plant.from_tf([1.0], [1.0, 3.0, 2.0])
+        >>> gd = g.discretize(0.1)
+        >>> print(g.relative_degree, gd.relative_degree)
+        2 1
+        >>> print([round(float(h), 6) for h in gd.markov(3)[:, 0, 0]])
+        [0.0, 0.004528, 0.011901]
         """
         return min(self.relative_degrees)
 
