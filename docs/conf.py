@@ -46,13 +46,65 @@ numpydoc_class_members_toctree = False
 numpydoc_validation_checks: set[str] = set()  # rendering, not style validation
 numpydoc_xref_param_type = False
 
+# The public submodules of the API reference. Each object is documented ONCE: a name of
+# ``workbench.__all__`` at ``workbench.<name>`` (the group pages of docs/api/), any other object in the
+# module that defines it (else the first module below that lists it); every other module that
+# re-exports it links there ("Also importable from here"). Read by _templates/autosummary/module.rst.
+API_MODULES = [
+    "plants", "lifted", "loops", "signals", "nonlinear", "operators", "filters", "stability", "verdict",
+    "convex", "frf", "robust", "simulation", "plots", "inversion", "identification", "problems", "designs",
+    "studies", "sweeps", "reporting", "cli", "exceptions",
+]
+
+
+def _api_homes() -> tuple[dict[str, list[str]], dict[str, list[tuple[str, str]]]]:
+    import importlib
+    import inspect
+
+    top = {n: getattr(workbench, n) for n in workbench.__all__}
+    listed: dict[object, list[tuple[str, str]]] = {}  # one key per object: its places (module, name)
+    for short in API_MODULES:
+        mod = importlib.import_module(f"workbench.{short}")
+        for name in getattr(mod, "__all__", ()):
+            obj = getattr(mod, name)
+            if inspect.ismodule(obj):
+                continue
+            if name in top and top[name] is obj:
+                key: object = f"workbench.{name}"  # documented on a group page
+            elif inspect.isclass(obj) or inspect.isfunction(obj):
+                key = obj
+            else:
+                key = f"{mod.__name__}.{name}"  # a constant: its own entry
+            listed.setdefault(key, []).append((mod.__name__, name))
+    home: dict[str, list[str]] = {}
+    elsewhere: dict[str, list[tuple[str, str]]] = {}
+    for key, places in listed.items():
+        if isinstance(key, str) and key.count(".") == 1:
+            target, rest = key, places
+        else:
+            mod0, name0 = places[0]
+            owner = getattr(getattr(importlib.import_module(mod0), name0), "__module__", "") or ""
+            best = [pl for pl in places if owner == pl[0] or owner.startswith(pl[0] + ".")]
+            chosen = max(best, key=lambda pl: len(pl[0])) if best else places[0]
+            home.setdefault(chosen[0], []).append(chosen[1])
+            target = f"{chosen[0]}.{chosen[1]}"
+            rest = [pl for pl in places if pl != chosen]
+        for mod_name, name in rest:
+            elsewhere.setdefault(mod_name, []).append((name, target))
+    return home, elsewhere
+
+
+_HOME, _ELSEWHERE = _api_homes()
+autosummary_context = {"wb_home": _HOME, "wb_elsewhere": _ELSEWHERE}
+
 # ---- sphinx-gallery ---------------------------------------------------------------------------
 sphinx_gallery_conf = {
     "examples_dirs": "examples",
     "gallery_dirs": "auto_examples",
     "filename_pattern": r"/plot_",
     "matplotlib_animations": False,
-    "image_scrapers": ("matplotlib",),
+    # workbench.plots returns Figures pyplot does not manage: _ext/gallery_scraper.py saves those
+    "image_scrapers": ("matplotlib", "gallery_scraper.figure_scraper"),
     "abort_on_example_error": True,
     "only_warn_on_example_error": False,
     "show_memory": False,
@@ -66,7 +118,7 @@ os.environ.setdefault("MPLBACKEND", "agg")
 
 # ---- general ----------------------------------------------------------------------------------
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "**.ipynb_checkpoints", "sg_execution_times.rst"]
+exclude_patterns = ["_build", "**.ipynb_checkpoints", "sg_execution_times.rst", "examples"]  # examples: the gallery sources
 source_suffix = {".rst": "restructuredtext"}
 root_doc = "index"
 nitpicky = False

@@ -393,8 +393,8 @@ def _is_poly_list(p) -> bool:
 class QFilterSpec(TypedDict):
     """A TOML-able Q-filter: a Butterworth low-pass (``scipy.signal.butter``) on the trial.
 
-    Keys
-    ----
+    Attributes
+    ----------
     cutoff : float
         The -3 dB frequency of the forward pass (Hz, ``0 < cutoff < 1 / (2 dt)``).
     order : int

@@ -81,8 +81,8 @@ class Arimoto(LearningOperator):
     or single-output plants) or ``(nu, ny)`` matrices (e.g. a ``1 x 2`` row for position and
     velocity errors). Causal in the lifted pairing: :math:`L_0` is lower triangular.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     filter_ : LearningFilter or list of LearningFilter
         The law as a filter on the plant's error (one row per input), for ``learning_criterion``.
     taps_ : ndarray

@@ -115,8 +115,8 @@ class LearningOperator(ABC):
     override :meth:`_more_tags` for tags that depend on the hyperparameters, implement
     :meth:`_design` and either :meth:`_increment` (linear laws) or :meth:`_update`.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     lifted_ : LiftedSystem
         The trial the law was designed on (the model's trial).
     reference_ : ndarray or None

@@ -157,8 +157,8 @@ class BasisFunctionILC(LearningOperator):
         of the span of :math:`\Psi`, so ``theta_`` is then the coefficients before the filter, and
         :meth:`feedforward` and :meth:`retarget` apply no filter (:math:`\Psi\theta` as it is).
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     basis_ : ndarray ``(N, n_b)``
         :math:`\Psi` on the trial.
     basis_names_ : list of str

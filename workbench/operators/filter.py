@@ -44,8 +44,8 @@ class FilterOperator(FilterLaw):
     name : str
         The filter's name (with ``num, den``).
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     filter_ : LearningFilter
         ``H``, or the filter built from ``num, den``.
     """

@@ -592,8 +592,8 @@ class FRFFilter(FilterLaw):
     contract: the lifted ``L0`` is the same with and without it); a designed ``Q`` (``q_taps > 0``) takes
     its place and needs ``q_filter=None``.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     filter_ : LearningFilter
         :math:`H(z)`.
     q_filter_ : LearningFilter or None

@@ -73,8 +73,8 @@ class GaussNewtonILC(LearningOperator):
     q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
         The robustness filter: :math:`u_{k+1} = Q(u_k + \Delta u_k)`.
 
-    Attributes set by ``update``
-    ----------------------------
+    Attributes
+    ----------
     certificate_ : KKTCertificate
         Our KKT check of the last step's banded solve.
     """

@@ -105,8 +105,8 @@ class Gradient(LearningOperator):
     q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
         The robustness filter: :math:`u_{k+1} = Q(u_k + \beta_k G^T e_k)`.
 
-    Attributes set by ``update``
-    ----------------------------
+    Attributes
+    ----------
     step_ : float
         The step of the last update.
     """
@@ -181,8 +181,8 @@ class ModelFree(LearningOperator):
     q_filter : LearningFilter, QFilterSpec or python-control transfer function, optional
         The robustness filter: :math:`u_{k+1} = Q(u_k + \beta G^T e_k)`.
 
-    Attributes set by ``update``
-    ----------------------------
+    Attributes
+    ----------
     gradient_ : ndarray
         The measured :math:`G^T e_k` of the last update, ``(N, 1)``.
     """

@@ -65,8 +65,8 @@ class KimBien(LearningOperator):
 
     A two-trial law (``tags().two_trial``, ``n_past == 2``): ``update(u, e, history=[e_prev])``.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     filter_ : LearningFilter or list
         The map of the current trial's error (:math:`L_0` as a filter on :math:`\delta y`).
     filter_previous_ : LearningFilter or list

@@ -114,8 +114,8 @@ class ModelInverse(LearningOperator):
         :math:`u_k + \Delta u` by the update template, as for every law; ``lifted_matrices`` stay the
         increment's and ``lifted_q()`` is its matrix.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     condition_ : float
         1-norm condition number estimate of the lifted model.
     model_lifted_ : LiftedSystem

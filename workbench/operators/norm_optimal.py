@@ -202,8 +202,8 @@ class NormOptimal(LearningOperator):
     clarabel's, as with the former default ``"CLARABEL"``), and also when piqp is not installed (with a
     one-line notice).
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     formulation_ : str
         ``"dense"`` or ``"sparse"``.
     method_ : str
@@ -214,11 +214,9 @@ class NormOptimal(LearningOperator):
         ``"cvxpy/CLARABEL"``), or the ``method_`` of an unconstrained update.
     programme_ : QuadraticProgramme
     setup_time_ : float
-    Attributes set by ``update``
-    ----------------------------
-    certificate_ : KKTCertificate
+    certificate_ : KKTCertificate, set by ``update``
         Residuals of the last solve.
-    status_, objective_, predicted_error_, solve_time_, solver_time_
+    status_, objective_, predicted_error_, solve_time_, solver_time_ : set by ``update``
     """
 
     _tags = {"causal": False}

@@ -642,8 +642,8 @@ class OptimalFilter(FilterLaw):
 
     Parameters are those of :func:`optimal_fir`; the design plant is ``lifted.plant``.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     filter_ : LearningFilter
         :math:`H(z)`, one channel per plant output.
     taps_ : ndarray

@@ -279,8 +279,8 @@ class PointToPoint(NormOptimal):
         A robustness filter (not with bounds: ``Q(u + du)`` would leave them). With the energy law the
         filtered input meets the targets only approximately.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     samples_ : ndarray of int
         The selected output samples (indices of ``lifted.t_output``), in the order of the entries.
     rows_ : ndarray of int
@@ -293,13 +293,10 @@ class PointToPoint(NormOptimal):
         ``"kkt"`` (the energy law without bounds, ``solver="auto"``), ``"piqp"`` / ``"PIQP"``, ``"cvxpy"`` /
         ``"cvxpy/<SOLVER>"``, or ``"banded"`` / ``"cholesky"`` (the unbounded norm-optimal law).
     programme_, formulation_, setup_time_ : as in :class:`NormOptimal`.
-
-    Attributes set by ``update``
-    ----------------------------
-    certificate_, solution_, status_, objective_, solve_time_, solver_time_ : as in :class:`NormOptimal`.
-    predicted_error_ : ndarray ``(N, ny)``
+    certificate_, solution_, status_, objective_, solve_time_, solver_time_ : set by ``update``, as in :class:`NormOptimal`.
+    predicted_error_ : ndarray ``(N, ny)``, set by ``update``
         The model's prediction of the next trial's error against the reference.
-    predicted_target_error_ : ndarray ``(n_samples, ny)``
+    predicted_target_error_ : ndarray ``(n_samples, ny)``, set by ``update``
         The model's prediction of the next trial's error at the targets.
 
     Raises

@@ -54,8 +54,8 @@ class PositionInverse(FilterLaw):
     The trial's output 0 is the position; on a trial with more outputs (position and velocity) the law
     uses the position error only.
 
-    Attributes set by ``design``
-    ----------------------------
+    Attributes
+    ----------
     filter_ : LearningFilter
         :math:`H(z)` (one channel: the position error).
     """
