@@ -134,6 +134,28 @@ class PType(Arimoto):
     r"""P-type law :math:`u_{k+1}(i) = u_k(i) + \Gamma\, \delta y_k(i + r)` (``Arimoto(p=gain)``).
 
     Problem files write the gain as ``p`` (``[[design]] kind = "PType"``).
+
+    Examples
+    --------
+    On the lag :math:`1/(s + 1)` sampled at :math:`T = 0.1` s, the error map :math:`I - \Gamma G` is lower
+    triangular with the diagonal :math:`1 - \Gamma h_1`, :math:`h_1 = 1 - e^{-T}`: its spectral radius.
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> law = wb.PType(gain=1.0).design(trial)
+    >>> crit = wb.lifted_criteria(trial.G, *law.lifted_matrices())
+    >>> h1 = plant.markov(2)[1, 0, 0]
+    >>> print(f"{crit.spectral_radius:.4f} {abs(1 - 1.0 * h1):.4f}", crit.asymptotic, crit.monotone)
+    0.9048 0.9048 True True
+
+    A larger gain still converges (spectral radius below 1), but not monotonically: the induced norm is far
+    above 1 and the error grows over the first trials before it decays.
+
+    >>> big = wb.lifted_criteria(trial.G, *wb.PType(gain=15.0).design(trial).lifted_matrices())
+    >>> print(f"{big.spectral_radius:.4f} {big.induced_norm:.2f}", big.asymptotic, big.monotone)
+    0.4274 12.36 True False
     """
 
     def __init__(self, gain: Gain = 1.0, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
@@ -155,7 +177,25 @@ class DType(Arimoto):
 
 @register
 class PDType(Arimoto):
-    """PD-type law: ``Arimoto(p, d)`` under its usual name."""
+    """PD-type law: ``Arimoto(p, d)`` under its usual name.
+
+    Examples
+    --------
+    The taps multiply ``e(i)`` by ``p + d/T`` and ``e(i - 1)`` by ``-d/T``; the spectral radius of the error
+    map is that of its diagonal, ``|1 - (p + d/T) h1|``:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> law = wb.PDType(p=0.5, d=0.05).design(trial)
+    >>> print(np.round(law.taps_[:, 0, 0], 6))
+    [ 1.  -0.5]
+    >>> crit = wb.lifted_criteria(trial.G, *law.lifted_matrices())
+    >>> h1 = plant.markov(2)[1, 0, 0]
+    >>> print(f"{crit.spectral_radius:.4f} {abs(1 - (0.5 + 0.05 / 0.1) * h1):.4f}")
+    0.9048 0.9048
+    """
 
     def __init__(self, p: Gain = 0.0, d: Gain = 0.0, q_filter: LearningFilter | QFilterSpec | None = None) -> None:
         super().__init__(p=p, d=d, q_filter=q_filter)

@@ -71,6 +71,24 @@ class KimBien(LearningOperator):
         The map of the current trial's error (:math:`L_0` as a filter on :math:`\delta y`).
     filter_previous_ : LearningFilter or list
         The map of the previous trial's error (:math:`L_1`).
+
+    Examples
+    --------
+    A two-trial law has two lifted matrices; the error obeys :math:`e_{k+1} = (I - G L_0) e_k - G L_1 e_{k-1}`,
+    whose spectral radius (of the block companion) :func:`~workbench.lifted_criteria` computes without forming
+    it; numpy's dense eigenvalues of the companion agree:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> law = wb.KimBien(gamma=1.0, lam=0.3, phi=0.2, theta=0.1).design(trial)
+    >>> L0, L1 = law.lifted_matrices()
+    >>> crit = wb.lifted_criteria(trial.G, L0, L1)
+    >>> I, G = np.eye(50), trial.G
+    >>> companion = np.block([[I - G @ L0, -G @ L1], [I, 0 * I]])
+    >>> print(f"{crit.spectral_radius:.4f} {max(abs(np.linalg.eigvals(companion))):.4f}", crit.asymptotic)
+    0.9048 0.9048 True
     """
 
     # Suzuki's criterion is for one-trial laws: filter_ leaves out the e_(k-1) term, so no learning_filter tag

@@ -121,6 +121,27 @@ class ModelInverse(LearningOperator):
     model_lifted_ : LiftedSystem
     inner_ : NormOptimal or None
         The regularised or constrained programme.
+
+    Examples
+    --------
+    On the plant it inverts, the exact inverse removes the error in one trial. On a true plant with 20 %
+    more gain and ``gain=0.5``, the error map is :math:`I - 0.5 \cdot 1.2\, I`: spectral radius and induced
+    norm are both :math:`|1 - 0.6| = 0.4`.
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> ref = np.sin(np.pi * trial.t_output / 5)[:, None] ** 2
+    >>> law = wb.ModelInverse().design(trial)
+    >>> u = law.update(np.zeros((50, 1)), ref - trial.response(np.zeros((50, 1))))
+    >>> print(np.abs(ref - trial.response(u)).max() < 1e-12)
+    True
+    >>> true = wb.lift(wb.Plant.from_tf([1.2], [1.0, 1.0]).discretize(0.1), N=50)
+    >>> detuned = wb.ModelInverse(model=plant, gain=0.5).design(true)
+    >>> crit = wb.lifted_criteria(true.G, *detuned.lifted_matrices())
+    >>> print(f"{crit.spectral_radius:.4f} {crit.induced_norm:.4f}")
+    0.4000 0.4000
     """
 
     def __init__(self, model: Plant | None = None, rho: float = 0.0, gain: float = 1.0,

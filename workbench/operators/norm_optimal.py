@@ -217,6 +217,41 @@ class NormOptimal(LearningOperator):
     certificate_ : KKTCertificate, set by ``update``
         Residuals of the last solve.
     status_, objective_, predicted_error_, solve_time_, solver_time_ : set by ``update``
+
+    Examples
+    --------
+    Without constraints each update is the closed form
+    :math:`u_{k+1} = u_k + (G^T Q G + R)^{-1} G^T Q e_k` (Amann, Owens and Rogers, 1996), here checked against
+    a dense numpy solve, and the error falls monotonically:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> ref = np.sin(np.pi * trial.t_output / 5)[:, None] ** 2
+    >>> op = wb.NormOptimal(Q=1.0, R=1e-3).design(trial)
+    >>> e0 = ref - trial.response(np.zeros((50, 1)))
+    >>> u1 = op.update(np.zeros((50, 1)), e0)
+    >>> G = trial.G
+    >>> print(np.allclose(u1, np.linalg.solve(G.T @ G + 1e-3 * np.eye(50), G.T @ e0)), op.method_)
+    True banded
+    >>> u = np.zeros((50, 1))
+    >>> for k in range(3):
+    ...     e = ref - trial.response(u)
+    ...     print(f"{np.linalg.norm(e):.4f}")
+    ...     u = op.update(u, e)
+    4.3301
+    0.0073
+    0.0001
+
+    With input bounds each update is a quadratic programme; its solution is certified by its own KKT residuals:
+
+    >>> bounded = wb.NormOptimal(Q=1.0, R=1e-3, bounds=wb.InputBounds(-1.2, 1.2)).design(trial)
+    >>> u = np.zeros((50, 1))
+    >>> for k in range(4):
+    ...     u = bounded.update(u, ref - trial.response(u))
+    >>> print(bounded.status_, bounded.certificate_.max_residual < 1e-8, f"{u.max():.4f}")
+    optimal True 1.2000
     """
 
     _tags = {"causal": False}

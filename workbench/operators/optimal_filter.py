@@ -652,6 +652,20 @@ class OptimalFilter(FilterLaw):
         Optimum, exact criterion, grid, solver status, KKT certificate.
     criterion_ : CriterionResult
         ``result_.criterion``.
+
+    Examples
+    --------
+    An FIR filter with 8 causal taps and 2 of lead for :math:`1/(s^2 + 3s + 2)` at 0.1 s: the grid optimum,
+    the exact H-infinity re-check and a dense numpy grid of :math:`|1 - H G|` agree, below 1:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 3.0, 2.0]).discretize(0.1)
+    >>> law = wb.OptimalFilter(n_causal=8, n_noncausal=2).design(wb.lift(plant, 50))
+    >>> w = np.linspace(0, np.pi / 0.1, 20001)
+    >>> dense = np.abs(1 - law.filter_.frequency_response(w)[:, 0, 0] * plant.frequency_response(w)[:, 0, 0]).max()
+    >>> print(f"{law.result_.grid_criterion:.4f} {law.criterion_.value:.4f} {dense:.4f}", law.criterion_.satisfied)
+    0.4892 0.4892 0.4892 True
     """
 
 
