@@ -28,6 +28,7 @@ extensions = [
     "sphinx.ext.autosummary",
     "numpydoc",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax 3 copied into _static: the math renders without a network
     "sphinx.ext.viewcode",
 ]
 if os.path.exists(HERE / "_ext" / "workbench_docs.py"):
