@@ -103,6 +103,24 @@ class MeasuredFRF:
         A label for reports.
 
     The arrays are copied and made read-only.
+
+    Examples
+    --------
+    A "measurement" of the lag made from its model at 1000 frequencies, with an uncertainty disc of radius 0.01
+    around each point. The worst case over a disc is :math:`|1 - H G_k| + |H| r_k`, so the largest sampled value
+    is the model's criterion :math:`1 - b / (1 + a)` plus 0.01 (:math:`|H| = 1`); between the points a Lipschitz
+    bound holds (:func:`~workbench.learning_criterion`, Notes), a little larger:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> frf = wb.MeasuredFRF.from_plant(plant, np.linspace(0, np.pi / 0.1, 1000), radius=np.full(1000, 0.01))
+    >>> frf  # doctest: +ELLIPSIS
+    <MeasuredFRF ...: 1x1, 1000 frequencies in [0, 31.42] rad/s, dt=0.1, with radius>
+    >>> crit = wb.learning_criterion(frf, wb.LearningFilter.from_fir([1.0], lead=1, dt=0.1))
+    >>> a = np.exp(-0.1)
+    >>> print(f"{crit.sampled_max:.4f} {1 - (1 - a) / (1 + a) + 0.01:.4f} {crit.value:.4f}", crit.satisfied)
+    0.9600 0.9600 0.9899 True
     """
 
     omega: np.ndarray
@@ -468,6 +486,24 @@ def load_frf(path: Path | str, dt: float | None = None, name: str | None = None,
     ------
     ProblemError, NonFiniteError, DimensionError, OutOfRangeError, ArgumentError
         A malformed file (the message names the file, the column and the line).
+
+    Examples
+    --------
+    A CSV written by :meth:`MeasuredFRF.save` (the period in a ``# dt =`` comment) reads back unchanged:
+
+    >>> import os
+    >>> import tempfile
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> frf = wb.MeasuredFRF.from_plant(plant, np.linspace(0, np.pi / 0.1, 50))
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = frf.save(os.path.join(folder, "lag.csv"))
+    ...     print(path.read_text().splitlines()[1:3])
+    ...     back = wb.load_frf(path)
+    ['# dt = 0.1', 'omega,re_1_1,im_1_1']
+    >>> print(back.nw, back.dt, back.name, np.allclose(back.response, frf.response))
+    50 0.1 lag True
     """
     owner = "load_frf"
     if not isinstance(path, (str, Path)):

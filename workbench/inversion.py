@@ -424,6 +424,26 @@ def stable_inverse(plant: Plant, y_d: object, t: object, pre: float | None = Non
     the step). Eqs. (16), (17): the stable part starts at zero at ``t = 0`` and runs forward, the
     unstable part ends at zero at ``t = T`` and runs backward; both are continued as free
     responses into the post- and pre-actuation.
+
+    Examples
+    --------
+    The nonminimum-phase :math:`(1 - s)/(s + 1)^2` (a zero at :math:`s = +1`): its bounded inverse starts before
+    the trial, by a pre-actuation long enough that the neglected tail is below :math:`10^{-10}`,
+    :math:`\ln(10^{10}) / 1 = 23.03` s rounded up to whole steps. Simulating the plant on the inverse with scipy's
+    ``lsim`` reproduces the desired output:
+
+    >>> import numpy as np
+    >>> from scipy.signal import lsim
+    >>> import workbench as wb
+    >>> from workbench.inversion import stable_inverse
+    >>> plant = wb.Plant.from_tf([-1.0, 1.0], [1.0, 2.0, 1.0])
+    >>> t = np.linspace(0, 10, 201)
+    >>> res = stable_inverse(plant, np.sin(np.pi * t / 10) ** 4, t)
+    >>> print(res.n_unstable, res.causal, f"{res.pre:.2f} {np.log(1e10):.2f}")
+    1 False 23.05 23.03
+    >>> _, y, _ = lsim(([-1.0, 1.0], [1.0, 2.0, 1.0]), res.u, res.t - res.t[0])
+    >>> print(np.abs(y - res.y).max() < 1e-3)
+    True
     """
     owner = "stable_inverse"
     plant = _check_siso(plant, owner)

@@ -1483,7 +1483,21 @@ def as_problem(problem: Problem | str | Path | None, default: str | None = None,
 
 
 def load_problem(name_or_path: str | Path) -> Problem:
-    """Load and validate a problem: a name in ``problems/`` (``"kim_bien"``) or a path to a TOML file."""
+    """Load and validate a problem: a name in ``problems/`` (``"kim_bien"``) or a path to a TOML file.
+
+    Examples
+    --------
+    A problem shipped with the package, by name: its periods, trial length, designs and the source of a value:
+
+    >>> from workbench.problems import load_problem
+    >>> problem = load_problem("example_servo")
+    >>> print(problem.name, problem.periods, problem.trial_length(0.01))
+    example_servo [0.01, 0.002] 200
+    >>> print([d.name for d in problem.designs])
+    ['P-type', 'PD-type', 'NOILC', 'NOILC, bounded', 'SOCP filter']
+    >>> print(problem.source("plant"))
+    assumed: an example plant
+    """
     p = Path(name_or_path)
     if p.suffix != ".toml":
         p = PROBLEMS_DIR / f"{name_or_path}.toml"

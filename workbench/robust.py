@@ -425,6 +425,20 @@ def robust_criterion(plants: Sequence[Any] | ParametricPlantSet | Problem,
         An empty set. ``TimeDomainError``: a continuous member, or members of different periods.
         ``UnstableSystemError``: an unstable member (named). ``NotDesignedError``, ``CapabilityError``: an
         operator not designed, or with no criterion. ``OutOfRangeError``: bad ranges (:class:`ParametricPlantSet`).
+
+    Examples
+    --------
+    The P-type filter :math:`H(z) = z` on the lag with a gain of 0.8, 1 or 1.2: each member's criterion is
+    :math:`1 - k b / (1 + a)` at the Nyquist frequency, so the lowest gain is the worst:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> plants = [wb.Plant.from_tf([k], [1.0, 1.0], name=f"k={k}").discretize(0.1) for k in (0.8, 1.0, 1.2)]
+    >>> cert = wb.robust_criterion(plants, wb.LearningFilter.from_fir([1.0], lead=1, dt=0.1))
+    >>> a = np.exp(-0.1)
+    >>> print(cert.method, cert.worst, cert.state, f"{cert.value:.6f} {1 - 0.8 * (1 - a) / (1 + a):.6f}")
+    members k=0.8 converges 0.960033 0.960033
     """
     classify(0.0, tolerance)  # validates the tolerance (ArgumentTypeError / OutOfRangeError)
     filt, q, op = _laws(H)

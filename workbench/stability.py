@@ -711,6 +711,26 @@ def learning_criterion(
     must be ``"frf"`` or the default; ``n_grid`` does not apply and is not checked (its default cannot be told
     from a value passed). The stability of the measured plant cannot be checked on data: it is part of the
     assumption.
+
+    Examples
+    --------
+    The P-type filter :math:`H(z) = z` (gain 1, one sample of lead for the relative degree 1) on the lag
+    :math:`1/(s + 1)` at :math:`T = 0.1` s, :math:`G(z) = b / (z - a)` with :math:`a = e^{-T}`, :math:`b = 1 - a`:
+    :math:`|1 - H G|` peaks at the Nyquist frequency :math:`\pi / T` with the value :math:`1 - b / (1 + a)`, which
+    a dense numpy grid confirms.
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> H = wb.LearningFilter.from_fir([1.0], lead=1, dt=0.1)
+    >>> crit = wb.learning_criterion(plant, H)
+    >>> a = np.exp(-0.1)
+    >>> print(f"{crit.value:.6f} {1 - (1 - a) / (1 + a):.6f} {crit.frequency:.4f}", crit.satisfied)
+    0.950042 0.950042 31.4159 True
+    >>> w = np.linspace(0, np.pi / 0.1, 4001)
+    >>> dense = np.abs(1 - H.frequency_response(w)[:, 0, 0] * plant.frequency_response(w)[:, 0, 0]).max()
+    >>> print(f"{dense:.6f}")
+    0.950042
     """
     if _is_frf(plant):
         return _learning_criterion_frf(plant, H, method, q_filter, safety, lipschitz)
@@ -879,6 +899,24 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     ``method="dense"`` forms the map and takes LAPACK's eigenvalues and SVD (the reference). ``N``: the trial
     length (default: inferred from the shapes, which suits one input and one output; give it for MIMO, whose
     blocks are then ``(ny, nu)``).
+
+    Examples
+    --------
+    The P-type law on the sampled lag: the spectral radius and the induced norm of :math:`M = I - G L_0` agree
+    with numpy's dense eigenvalues and 2-norm, and the induced norm stays below the frequency criterion 0.950042
+    (a causal LTI law: see :mod:`workbench.verdict`).
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> L0, _ = wb.PType(gain=1.0).design(trial).lifted_matrices()
+    >>> crit = wb.lifted_criteria(trial.G, L0)
+    >>> M = np.eye(50) - trial.G @ L0
+    >>> print(f"{crit.spectral_radius:.6f} {max(abs(np.linalg.eigvals(M))):.6f}")
+    0.904837 0.904837
+    >>> print(f"{crit.induced_norm:.6f} {np.linalg.norm(M, 2):.6f}", crit.induced_norm < 0.950042)
+    0.950040 0.950040 True
     """
     owner = "lifted_criteria"
     if method not in ("auto", "dense"):
@@ -1265,6 +1303,28 @@ def q_floor(lifted, op, reference) -> np.ndarray:
     UnstableSystemError
         The trial-to-trial map does not converge (spectral radius of :func:`lifted_criteria` >= 1): there
         is no limit.
+
+    Examples
+    --------
+    With a zero-phase low-pass Q-filter (cutoff 2 rad/s) the P-type law on the lag stops at a floor instead of
+    zero error; iterating the lifted input map 300 times in numpy reaches the same floor, and without the
+    filter the floor is zero.
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> ref = lambda t: np.sin(np.pi * t / 5) ** 2
+    >>> law = wb.PType(gain=1.0, q_filter={"cutoff": 2.0, "order": 2, "zero_phase": True}).design(trial)
+    >>> floor = wb.q_floor(trial, law, ref)
+    >>> Q, (L0, _) = law.lifted_q(), law.lifted_matrices()
+    >>> r, u = ref(trial.t_output)[:, None], np.zeros((50, 1))
+    >>> for _ in range(300):
+    ...     u = Q @ (u + L0 @ (r - trial.G @ u))
+    >>> print(f"{np.abs(floor).max():.4f} {np.abs(r - trial.G @ u).max():.4f}")
+    0.0084 0.0084
+    >>> print(np.abs(wb.q_floor(trial, wb.PType(gain=1.0).design(trial), ref)).max() < 1e-12)
+    True
     """
     owner = "q_floor"
     from .lifted import LiftedSystem

@@ -20,6 +20,18 @@ A value within ``tolerance`` of 1 is ``marginal`` (:data:`MARGIN` by default, re
 threshold 1): rounding in an eigenvalue or a norm of an :math:`N \times N` map is far larger than
 ``1e-15``, so a strict ``< 1`` at ``1 +- 1e-15`` would flip between machines and runs; and a mode that
 contracts by less than the tolerance per trial does not converge in any number of trials one runs.
+
+Examples
+--------
+Three values against the threshold 1 with the default tolerance :data:`MARGIN`, and a verdict with its
+reason in words:
+
+>>> from workbench.verdict import MARGIN, asymptotic_verdict, classify
+>>> print(MARGIN, classify(0.95), classify(1 + 1e-9), classify(1.2))
+1e-06 converges marginal fails
+>>> v = asymptotic_verdict(spectral_radius=0.904837)
+>>> print(v.state)
+converges
 """
 
 from __future__ import annotations
@@ -104,7 +116,16 @@ def _value(name: str, value: float | None) -> float | None:
 
 def classify(value: float, tolerance: float = MARGIN) -> State:
     """The state of ``value`` against the threshold 1: ``marginal`` if ``|value - 1| <= tolerance``,
-    else ``converges`` (below) or ``fails`` (above)."""
+    else ``converges`` (below) or ``fails`` (above).
+
+    Examples
+    --------
+    A value within the tolerance of 1 is marginal; a wider tolerance widens the band:
+
+    >>> from workbench.verdict import classify
+    >>> classify(0.95), classify(1 - 1e-7), classify(1.0005), classify(1.0005, tolerance=1e-3)
+    ('converges', 'marginal', 'fails', 'marginal')
+    """
     tol = _tolerance(tolerance)
     v = _value("value", value)
     assert v is not None

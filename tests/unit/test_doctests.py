@@ -98,3 +98,12 @@ def test_key_names_have_examples() -> None:
     documented = {t.name for m in MODULES for t in _tests_of(m)}
     missing = [n for n in REQUIRED if n not in documented]
     assert not missing, f"public names without a docstring example: {missing}"
+
+
+def test_runner_reports_a_wrong_example() -> None:
+    """The harness itself can fail: an example whose shown output is not the computed one is counted."""
+    wrong = doctest.DocTestParser().get_doctest(">>> import workbench as wb\n>>> wb.verdict.classify(0.5)\n'fails'\n",
+                                                {}, "wrong", "wrong.py", 0)
+    runner = doctest.DocTestRunner(optionflags=OPTIONS)
+    runner.run(wrong, out=lambda text: None)
+    assert runner.summarize(verbose=False).failed == 1

@@ -174,6 +174,30 @@ class BasisFunctionILC(LearningOperator):
     off_basis_ : float
         After an update, :math:`\|u_{k+1} - \Psi \theta_{k+1}\|_2`: the part of the input outside the span
         (zero when the trials start from an input in the span, e.g. zero).
+
+    Examples
+    --------
+    For the lag :math:`1/(s + 1)` the continuous inverse is :math:`u = y + \dot y`: the bases ``position`` and
+    ``velocity`` with the coefficients (1, 1). One inverse update finds coefficients close to those (the
+    zero-order hold shifts the sampled inverse), and the error left is what the two bases cannot represent:
+    later updates keep it.
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> r = np.sin(np.pi * trial.t_output / 5)[:, None] ** 2
+    >>> law = wb.BasisFunctionILC(bases=["position", "velocity"], rule="inverse").design(trial, r)
+    >>> u = np.zeros((50, 1))
+    >>> for k in range(3):
+    ...     e = r - trial.response(u)
+    ...     print(f"{np.linalg.norm(e):.4f}")
+    ...     u = law.update(u, e)
+    4.3301
+    0.0770
+    0.0770
+    >>> print(np.round(law.theta_, 2))
+    [1.02 0.95]
     """
 
     _tags = {"causal": False, "multi_input": False, "multi_output": False, "uses_reference": True,

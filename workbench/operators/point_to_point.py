@@ -314,6 +314,26 @@ class PointToPoint(NormOptimal):
     Tags: the energy law is tagged ``constrained`` even without bounds (its targets are equality rows of a
     programme, solved by :class:`TargetKKT`), and every law ``uses_reference``, though without ``targets``
     the reference is informational: the target error is then the trial's error at the selected samples.
+
+    Examples
+    --------
+    Reach 1 at t = 2 s and 0 at t = 5 s with the least input energy: on the model (the energy law, ``gain=1``)
+    the targets are met in one trial, by the minimum-norm input :math:`u = G_s^+ b` of the selected rows
+    :math:`G_s` of ``G`` (numpy's pseudo-inverse agrees):
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> r = np.sin(np.pi * trial.t_output / 5)[:, None] ** 2
+    >>> law = wb.PointToPoint(points=[2.0, 5.0], targets=[1.0, 0.0]).design(trial, r)
+    >>> u = law.update(np.zeros((50, 1)), r - trial.response(np.zeros((50, 1))))
+    >>> print(law.samples_, np.round(trial.t_output[law.samples_], 6), law.method_)
+    [19 49] [2. 5.] kkt
+    >>> print(np.allclose(trial.response(u)[law.samples_, 0], [1.0, 0.0]))
+    True
+    >>> print(np.allclose(u[:, 0], np.linalg.pinv(trial.G[law.samples_]) @ [1.0, 0.0]))
+    True
     """
 
     _tags = {"causal": False, "uses_reference": True}

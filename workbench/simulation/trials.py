@@ -103,6 +103,23 @@ class History:
         The :func:`input_growth` finding (the message of the ``InputGrowthWarning``), or None.
     on_model : bool
         True when the law ran on the very trial it was designed on (a design check, not a robustness one).
+
+    Examples
+    --------
+    Five trials of the P-type law on the lag (induced norm 0.95 < 1: the error falls in every trial); the
+    norms per trial agree with numpy's norms of the recorded errors:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> hist = wb.run_trials(trial, wb.PType(gain=1.0), reference=lambda t: np.sin(np.pi * t / 5) ** 2, n_trials=5)
+    >>> print(hist.n_trials, hist.e.shape, hist.iae.shape, hist.on_model)
+    5 (5, 50, 1) (5, 1) True
+    >>> print(np.round(hist.l2_error, 4), bool(np.all(np.diff(hist.l2_error) < 0)))
+    [4.3301 1.9807 1.2665 0.7745 0.5406] True
+    >>> print(np.allclose(hist.l2_error, np.linalg.norm(hist.e, axis=(1, 2))))
+    True
     """
 
     u: np.ndarray
@@ -338,6 +355,24 @@ def run_trials(
         The error diverged (the history stops before that trial).
     InputGrowthWarning
         The learned input grows at the end of the trial (:func:`input_growth`).
+
+    Examples
+    --------
+    The P-type law on the lag, designed here on the trial. The first trial applies :math:`u = 0`, so its
+    integral of :math:`|e|` is that of the reference, :math:`T \sum_i \sin^2(\pi t_i / 5) = 2.5`; it then
+    decreases trial by trial:
+
+    >>> import numpy as np
+    >>> import workbench as wb
+    >>> plant = wb.Plant.from_tf([1.0], [1.0, 1.0]).discretize(0.1)
+    >>> trial = wb.lift(plant, N=50)
+    >>> hist = wb.run_trials(trial, wb.PType(gain=1.0), reference=lambda t: np.sin(np.pi * t / 5) ** 2, n_trials=5)
+    >>> print(np.round(hist.iae[:, 0], 4))
+    [2.5    1.245  0.7857 0.4646 0.3268]
+    >>> print(f"{0.1 * np.sum(np.sin(np.pi * trial.t_output / 5) ** 2):.4f}")
+    2.5000
+    >>> hist
+    <History on 'unnamed': 5 trials of N=50, final sup|e| = 0.1408, max|u| = 1.469>
     """
     owner = "run_trials"
     if not isinstance(operator, LearningOperator):
