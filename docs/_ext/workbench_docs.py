@@ -18,6 +18,7 @@ only turn it into nodes (``tests/unit/test_docs_guide.py`` tests both).
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 from docutils import nodes
@@ -40,6 +41,15 @@ class KindEntry:
     rows: tuple[tuple[str, str, str, str, str], ...]  # (file key, type, default, required, meaning)
 
 
+_MARKDOWN_CODE = re.compile(r"(?<![`:\w])`([^`\s]+)`(?![`_\w])")
+
+
+def _rst_code(text: str) -> str:
+    """Markdown's inline code (the schema rows are written for ``problems/README.md``) as RST's double backticks;
+    roles (``:math:`x```), literals and references are left alone."""
+    return _MARKDOWN_CODE.sub(r"``\1``", text)
+
+
 def design_kind_entries() -> list[KindEntry]:
     """Every registered learning law, in the registry's order, with its problem-file parameters."""
     import workbench
@@ -52,7 +62,8 @@ def design_kind_entries() -> list[KindEntry]:
         ks = schemas[kind]
         top = getattr(workbench, cls.__name__, None)
         target = f"workbench.{cls.__name__}" if top is cls else f"{cls.__module__}.{cls.__qualname__}"
-        out.append(KindEntry(kind, target, ks.summary, tuple(ks.code_only), ks.model is not None, tuple(ks.rows)))
+        rows = tuple((key, tp, default, req, _rst_code(desc)) for key, tp, default, req, desc in ks.rows)
+        out.append(KindEntry(kind, target, ks.summary, tuple(ks.code_only), ks.model is not None, rows))
     return out
 
 

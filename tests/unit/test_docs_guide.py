@@ -180,6 +180,15 @@ def test_design_kind_entries_match_the_registry_and_the_file_keys():
     assert "p" in {row[0] for row in entries["PType"].rows}
 
 
+def test_markdown_code_becomes_rst_literals_and_roles_stay():
+    ext = _extension()
+    assert ext._rst_code("(the constructor's `gain`)") == "(the constructor's ``gain``)"
+    for kept in (":math:`x`", "``a``", "`link`_", ":class:`~workbench.PType`"):
+        assert ext._rst_code(kept) == kept
+    ptype = {e.kind: e for e in ext.design_kind_entries()}["PType"]
+    assert any("``gain``" in row[4] for row in ptype.rows)
+
+
 def test_cli_help_directive_shows_every_subcommand():
     from workbench.cli import COMMANDS
 
