@@ -26,7 +26,7 @@ from docutils.parsers.rst import Directive
 
 __version__ = "1.0"
 
-HELP_WIDTH = 100  # columns of the rendered argparse help (fixed: the docs do not depend on the terminal)
+HELP_WIDTH = 80  # columns of the rendered argparse help (fixed: the docs do not depend on the terminal)
 
 
 @dataclass(frozen=True)
