@@ -56,8 +56,8 @@ print(f"max |u| = {np.abs(u).max():.4f} (bound {u_max}), "
 # %%
 # The inputs against their bounds
 # -------------------------------
-# The rate bound is active where the input ramps up at the start of the trial, the input bound where
-# the velocity must fall fastest.
+# The reference asks for more than the bounds allow: the input sits at its upper bound while the
+# velocity rises, then falls at the largest rate allowed (the ``active`` rows above count both).
 from matplotlib.figure import Figure  # noqa: E402
 
 fig = Figure(figsize=(8, 3.5), layout="constrained")
