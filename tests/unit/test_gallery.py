@@ -58,7 +58,8 @@ def butter_zero_phase(w: np.ndarray, dt: float, cutoff: float = 20.0, order: int
 
 def test_every_script_has_a_test():
     assert set(SCRIPTS) == {"plot_two_mass_servo.py", "plot_constrained_noilc.py", "plot_bezout_2ms.py",
-                            "plot_nonminimum_phase.py", "plot_measured_frf.py"}
+                            "plot_nonminimum_phase.py", "plot_measured_frf.py", "plot_basis_functions.py",
+                            "plot_point_to_point.py"}
 
 
 def test_two_mass_servo():
@@ -177,3 +178,28 @@ def test_measured_frf():
     band = meas.omega <= 2 * np.pi * 5.0
     Qb = qc[0] + 2 * sum(qc[k] * np.cos(k * meas.omega[band] * T) for k in range(1, qc.size))
     assert np.max(np.abs(1 - Qb)) <= 0.02 + 1e-6
+
+
+def test_basis_functions():
+    ns = run("plot_basis_functions.py")
+    m, c, T = ns["m"], ns["c"], ns["T"]
+    # u = c r' + m r'' exactly, shifted by the hold's half sample: (c, m - c T/2, -m T/2)
+    np.testing.assert_allclose(ns["law"].theta_, [c, m - c * T / 2, -m * T / 2], rtol=2e-3, atol=1e-5)
+    assert ns["new"].l2_error[0] < 1e-5 * np.linalg.norm(ns["new_move"])
+
+
+def test_point_to_point():
+    import cvxpy as cp
+
+    ns = run("plot_point_to_point.py")
+    law, h, err = ns["law"], ns["h"], ns["err"]
+    t = ns["wb"].lift(ns["G"], 60).t_output
+    np.testing.assert_allclose(t[law.samples_], [0.2, 0.4, 0.5, 0.51, 0.52, 0.53, 0.54, 0.55], atol=1e-12)
+    np.testing.assert_allclose(err[1:] / err[:-1], 0.3, rtol=1e-3)       # |1 - gain * 1.3| per trial
+    assert np.all(np.abs(h.u) <= 0.35 * (1 + 1e-9))
+    # the last update is the least-energy input meeting the targets on the model (cvxpy on the dense G)
+    Gt = np.asarray(ns["wb"].lift(ns["G"], 60).G)[law.samples_]
+    u_k, e_k = h.u[-2][:, 0], law.targets_[:, 0] - h.y[-2][law.samples_, 0]
+    x = cp.Variable(60)
+    cp.Problem(cp.Minimize(cp.sum_squares(x)), [Gt @ (x - u_k) == e_k, cp.abs(x) <= 0.35]).solve(solver=cp.CLARABEL)
+    np.testing.assert_allclose(h.u[-1][:, 0], x.value, atol=1e-5)
