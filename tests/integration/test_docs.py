@@ -145,6 +145,9 @@ def _sphinx(src: Path, out: Path, *extra: str, timeout: float) -> subprocess.Com
            "-d", str(out.parent / "doctrees"), *extra, str(src), str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False, cwd=src)
     assert proc.returncode == 0, f"sphinx failed (exit {proc.returncode}):\n{proc.stderr[-6000:]}"
+    # numpydoc reports a section it does not know (and drops it) as a Python warning, which -W misses
+    dropped = [line for line in proc.stderr.splitlines() if "numpydoc" in line and "Warning" in line]
+    assert not dropped, "numpydoc dropped docstring sections:\n" + "\n".join(dropped)
     return proc
 
 
