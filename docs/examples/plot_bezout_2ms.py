@@ -68,5 +68,10 @@ bz = optimal_bezout_operator(Gm, [G])
 crit_b = wb.learning_criterion(G, bz.filter)
 print("zeros of a(z):", np.array2string(bz.a_zeros, precision=4), "moduli", np.round(np.abs(bz.a_zeros), 4))
 print(f"position + velocity: sup |1 - H G| = {crit_b.value:.3e} ({crit_b.state})")
+# %%
+# The operator is chosen for the true joint: on the simpler model :math:`G'` the same :math:`H` is not
+# a contraction at high frequency. A design is judged on the plant it will run on.
+crit_bm = wb.learning_criterion(Gm, bz.filter)
+print(f"the same H on the model G': sup |1 - H G'| = {crit_bm.value:.4f} ({crit_bm.state})")
 fig_b = plots.criterion_response({"true joint": G, "model G'": Gm}, bz.filter,
                                  title="position + velocity learning (Bezout), T = 2 ms")

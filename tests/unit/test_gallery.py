@@ -124,6 +124,10 @@ def test_bezout_2ms():
     pv = np.max(np.abs(1 - hg / np.polyval(bz.d_h, zz)))
     assert pv <= ns["crit_b"].value * (1 + 1e-6) and pv == pytest.approx(ns["crit_b"].value, rel=1e-2)
     assert pv < 1
+    gm = freq(Gm, w)                                                                # the same H on the model G'
+    pm = np.max(np.abs(1 - (np.polyval(bz.h1, zz) * gm[:, 0, 0] + np.polyval(bz.h2, zz) * gm[:, 1, 0])
+                       / np.polyval(bz.d_h, zz)))
+    assert pm == pytest.approx(ns["crit_bm"].value, rel=1e-3) and pm > 1
     _, g2, _ = model_polynomials(Gm)
     a = np.polyadd(np.polymul(bz.h1, g1), np.polymul(bz.h2, g2))                   # eq. (25)
     np.testing.assert_allclose(np.trim_zeros(a, "f") / bz.a[0], bz.a / bz.a[0], atol=1e-8)
