@@ -209,3 +209,24 @@ def test_cli_help_width_is_fixed():
     narrow, wide = dict(ext.cli_help_texts(width=60)), dict(ext.cli_help_texts(width=100))
     assert narrow["workbench sweep"] != wide["workbench sweep"]  # the width is the one given, not the terminal's
     assert ext.cli_help_texts(width=100) == ext.cli_help_texts(width=100)
+
+
+def test_the_first_design_against_its_closed_forms():
+    """The numbers the getting-started page derives by hand: G(z) = b / (z - a), a = exp(-T / tau), b = 1 - a;
+    the P-type map's diagonal 1 - b (spectral radius) and |1 - HG| at the Nyquist frequency 1 - b / (1 + a)."""
+    import numpy as np
+
+    import workbench as wb
+
+    a = np.exp(-0.01 / 0.1)
+    b = 1 - a
+    plant = wb.Plant.from_tf([1.0], [0.1, 1.0]).discretize(0.01)
+    trial = wb.lift(plant, N=100)
+    law = wb.PType(gain=1.0).design(trial)
+    lc = wb.lifted_criteria(trial.G, *law.lifted_matrices())
+    assert abs(lc.spectral_radius - (1 - b)) < 1e-12
+    assert abs(wb.learning_criterion(plant, law.filter_).value - (1 - b / (1 + a))) < 1e-8
+    # the true plant of the concepts page: the diagonal 1 - 2.5 (1 - exp(-T / 0.13)), below 1 in magnitude
+    true = wb.Plant.from_tf([2.5], [0.13, 1.0]).discretize(0.01)
+    lc_true = wb.lifted_criteria(wb.lift(true, 100).G, *law.lifted_matrices())
+    assert abs(lc_true.spectral_radius - abs(1 - 2.5 * (1 - np.exp(-0.01 / 0.13)))) < 1e-12
