@@ -68,7 +68,7 @@ with warnings.catch_warnings(record=True) as caught:      # clarabel may say 'op
     both = wb.optimal_frf_filter(meas, 30, 10, q_taps=30, band=2 * np.pi * 5.0, band_tol=0.02,
                                  hf_bound=(0.0, 20.0))
 for w in caught:
-    print("warning:", str(w.message)[:160])
+    print("warning:", w.message)
 print(f"Q = 1: t = {plain.objective:.4f}; L and Q together: t = {both.point_criterion:.4f} "
       f"after {len(both.history)} alternations")
 
