@@ -131,22 +131,29 @@ def test_the_guide_has_python_blocks_with_outputs():
 # --- the directives -------------------------------------------------------------------------------------
 
 
-def _render(directive_name: str) -> str:
-    """The directive's output in a docutils document (with the extension's directives registered), as text."""
+def _render(directive_name: str):
+    """The directive's output in a plain docutils document (the extension's directives and stubs of Sphinx's
+    roles registered for the call only; docutils' registries restored afterwards)."""
     from docutils.core import publish_doctree
     from docutils.parsers.rst import directives, roles
 
     ext = _extension()
-    directives.register_directive("workbench-design-kinds", ext.DesignKindsDirective)
-    directives.register_directive("workbench-cli-help", ext.CliHelpDirective)
 
-    def _class_role(name, rawtext, text, lineno, inliner, options=None, content=None):
+    def _stub_role(name, rawtext, text, lineno, inliner, options=None, content=None):
         return [docutils.nodes.literal(rawtext, text.lstrip("~"))], []
 
-    for role in ("class", "func", "meth", "data", "mod", "attr"):  # Sphinx's roles, stubbed for plain docutils
-        roles.register_local_role(role, _class_role)
-    doc = publish_doctree(f".. {directive_name}::\n", settings_overrides={"report_level": 5, "halt_level": 5})
-    return doc
+    saved = dict(directives._directives), dict(roles._roles)
+    try:
+        directives.register_directive("workbench-design-kinds", ext.DesignKindsDirective)
+        directives.register_directive("workbench-cli-help", ext.CliHelpDirective)
+        for role in ("class", "func", "meth", "data", "mod", "attr"):
+            roles.register_local_role(role, _stub_role)
+        return publish_doctree(f".. {directive_name}::\n", settings_overrides={"report_level": 5, "halt_level": 5})
+    finally:
+        directives._directives.clear()
+        directives._directives.update(saved[0])
+        roles._roles.clear()
+        roles._roles.update(saved[1])
 
 
 def test_design_kinds_directive_lists_every_registered_kind():
