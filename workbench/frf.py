@@ -102,6 +102,8 @@ class MeasuredFRF:
     name : str
         A label for reports.
 
+    Notes
+    -----
     The arrays are copied and made read-only.
 
     Examples

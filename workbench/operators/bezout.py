@@ -127,6 +127,8 @@ def bezout_operator(
         Without ``a_zeros``: choose :math:`a` (and the free parameter of the Bezout family) to
         minimise the criterion over these plants (:func:`optimal_bezout_operator`).
 
+    Notes
+    -----
     Without either, :math:`a = d_g`: :math:`H G = 1` on the model, which minimises the criterion
     there (to zero).
     """

@@ -63,6 +63,8 @@ class KimBien(LearningOperator):
     time : {"discrete", "continuous"}
         Which of the paper's two laws.
 
+    Notes
+    -----
     A two-trial law (``tags().two_trial``, ``n_past == 2``): ``update(u, e, history=[e_prev])``.
 
     Attributes

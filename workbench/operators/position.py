@@ -51,6 +51,8 @@ class PositionInverse(FilterLaw):
         The sampled design model :math:`G'` with one input, position first (a two-output model's first
         output is the position); by default the trial's plant.
 
+    Notes
+    -----
     The trial's output 0 is the position; on a trial with more outputs (position and velocity) the law
     uses the position error only.
 
