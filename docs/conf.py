@@ -47,6 +47,12 @@ numpydoc_class_members_toctree = False
 numpydoc_validation_checks: set[str] = set()  # rendering, not style validation
 numpydoc_xref_param_type = False
 
+# autosummary's one-line summaries end at the first ". " that is not a known abbreviation; the docstrings
+# cite equations ("Kim and Bien's law (eq. (21))"), so "eq." and "eqs." are abbreviations here too.
+import sphinx.ext.autosummary as _autosummary  # noqa: E402
+
+_autosummary.WELL_KNOWN_ABBREVIATIONS = (*_autosummary.WELL_KNOWN_ABBREVIATIONS, "eq.", "eqs.", "Eq.", "Eqs.")
+
 # The public submodules of the API reference. Each object is documented ONCE: a name of
 # ``workbench.__all__`` at ``workbench.<name>`` (the group pages of docs/api/), any other object in the
 # module that defines it (else the first module below that lists it); every other module that
@@ -142,3 +148,26 @@ html_theme_options = {
 html_sidebars = {"index": []}
 html_show_sourcelink = False
 html_copy_source = False
+
+
+def _data_docstring(app, what, name, obj, options, lines) -> None:
+    """A constant re-exported at the top level (``workbench.MARGIN``) has its ``#:`` comment in the module that
+    defines it, where autodoc does not look; without this it would show the docstring of ``float``."""
+    if what != "data" or not name.startswith("workbench."):
+        return
+    text = [line.strip() for line in lines if line.strip() and not line.lstrip().startswith(("..", "!!"))]
+    if not type(obj).__doc__ or " ".join(text) != " ".join(type(obj).__doc__.split()):
+        return
+    from sphinx.pycode import ModuleAnalyzer
+
+    short = name.rsplit(".", 1)[-1]
+    module = getattr(workbench, "_LAZY", {}).get(short)
+    if not module:
+        return
+    docs = ModuleAnalyzer.for_module(f"workbench.{module}").find_attr_docs().get(("", short))
+    if docs:
+        lines[:] = list(docs)
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _data_docstring)
