@@ -3,12 +3,15 @@
 * ``test_every_public_name_is_in_the_api_reference`` parses ``docs/api/*.rst`` (no Sphinx): every name of
   ``workbench.__all__`` and every public submodule must sit in an ``autosummary`` directive, so a name added
   to the package without its documentation fails here.
-* ``test_docs_build_and_render`` builds a copy of ``docs/`` with warnings as errors but without executing the
-  gallery (sphinx-gallery's ``plot_gallery=0``), checks the built pages against the package (one page per
-  public name, math marked up for MathJax, MathJax shipped locally) and opens the landing page and one
-  gallery page in headless chromium (skipped without chromium, as the reports' browser test).
-* ``test_docs_full_build_executes_the_gallery`` (slow): the build of ``make docs`` itself, every gallery
-  script executed, each gallery page embedding the figures its script drew.
+* ``test_docs_build_and_render`` builds a copy of ``docs/`` exactly as ``make docs`` does (warnings as errors,
+  every gallery script executed), checks the built pages against the package (one page per public name,
+  math marked up for MathJax and MathJax shipped locally, every gallery page embedding the PNG figures its
+  script drew) and opens the landing page and one gallery page in headless chromium (skipped without
+  chromium, as the reports' browser test), where MathJax must typeset the learning criterion's math.
+
+Measured on the 2-core development machine (issue 16): the whole build takes about 110 s with the seven
+gallery scripts executed and about 95 s without execution (``-D plot_gallery=0``; autodoc and writing the
+~360 API pages dominate), so the executed build itself is the default-run test.
 """
 
 from __future__ import annotations
@@ -211,20 +214,8 @@ def _dom(chromium: str, page: Path, tmp_path: Path, name: str) -> str:
 
 
 def test_docs_build_and_render(tmp_path: Path):
-    src = _copy_docs(tmp_path / "docs")
-    html = tmp_path / "html"
-    _sphinx(src, html, "-D", "plot_gallery=0", timeout=900)
-    _check_site(html)
-
-    chromium = _chromium_or_skip()
-    _screenshot(chromium, html / "index.html", tmp_path, "index")
-    _screenshot(chromium, _gallery_pages(html)[0], tmp_path, "gallery")
-    dom = _dom(chromium, html / "api" / "generated" / "workbench.learning_criterion.html", tmp_path, "criterion")
-    assert "mjx-container" in dom, "MathJax did not typeset the learning criterion's math"
-
-
-@pytest.mark.slow
-def test_docs_full_build_executes_the_gallery(tmp_path: Path):
+    # the build below is the one of ``make docs``
+    assert "$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html" in (ROOT / "Makefile").read_text()
     src = _copy_docs(tmp_path / "docs")
     html = tmp_path / "html"
     _sphinx(src, html, timeout=1800)
@@ -239,5 +230,9 @@ def test_docs_full_build_executes_the_gallery(tmp_path: Path):
         for rel in images:
             png = (page.parent / rel).resolve()
             assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f"{rel} is not a PNG"
+
     chromium = _chromium_or_skip()
-    _screenshot(chromium, pages[0], tmp_path, "executed-gallery")
+    _screenshot(chromium, html / "index.html", tmp_path, "index")
+    _screenshot(chromium, pages[0], tmp_path, "gallery")
+    dom = _dom(chromium, html / "api" / "generated" / "workbench.learning_criterion.html", tmp_path, "criterion")
+    assert "mjx-container" in dom, "MathJax did not typeset the learning criterion's math"
