@@ -4,8 +4,8 @@ Problem ``problems/kim_bien.toml``; report ``kim_bien``. The law (eq. (5), conti
 
 .. math::
 
-    u_{k+1}(t) = u_k(t) + \Gamma\,\big(\dot e_k(t) + \Lambda e_k(t)\big)
-                 + \Phi\,\big(e_k(t) - \Theta\, e_{k-1}(t)\big),
+    u_{k+1}(t) = u_k(t) + \Gamma\,\big[\dot e_k(t) + \Lambda e_k(t)
+                 + \Phi\,\big(e_k(t) - \Theta\, e_{k-1}(t)\big)\big],
 
 run on a fine grid of the exactly (ZOH) sampled plant (:class:`workbench.KimBien` with
 ``time="continuous"``). The conventions the paper leaves open, fixed here and stated in the report
