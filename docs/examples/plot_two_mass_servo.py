@@ -13,8 +13,8 @@ The learning law is P-type with a zero-phase Butterworth Q-filter (Norrlöf and 
 .. math:: u_{k+1} = Q\,(u_k + p\, e_k),
 
 and the criterion :math:`\sup_\omega |Q (1 - H G)| < 1` (Suzuki et al.'s eq. (15) with the robustness
-filter of Norrlöf and Gunnarsson, 2002; :math:`H = p z` here) decides monotone convergence on a long trial. The price of :math:`Q \ne 1` is a
-nonzero limit error, the *Q floor* :func:`workbench.stability.q_floor`.
+filter of Norrlöf and Gunnarsson, 2002; :math:`H = p z` here) decides monotone convergence on a long trial.
+The price of :math:`Q \ne 1` is a nonzero limit error, the *Q floor* :func:`workbench.stability.q_floor`.
 """
 
 # %%

@@ -26,7 +26,6 @@ from workbench.exceptions import ArgumentError, CapabilityError, OutOfRangeError
 from workbench.riccati_ipm import RiccatiIPM
 from workbench.structured_qp import PIQPProgramme
 
-pytest.importorskip("piqp")
 needs_numba = pytest.mark.skipif(not _jit.available(), reason="numba is not installed")
 
 TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "eps_duality_gap_abs": 1e-10, "eps_duality_gap_rel": 1e-10}

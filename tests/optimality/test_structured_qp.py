@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import piqp
 import pytest
 import scipy.sparse as sp
 
@@ -25,9 +26,6 @@ from workbench.convex import ConvexProgramme
 from workbench.exceptions import ArgumentError, ChoiceError
 from workbench.operators import norm_optimal
 from workbench.structured_qp import PIQPProgramme
-
-piqp = pytest.importorskip("piqp")
-
 
 TIGHT_CLARABEL = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12, "tol_ktratio": 1e-10}
 TIGHT_PIQP = {"eps_abs": 1e-12, "eps_rel": 1e-12, "eps_duality_gap_abs": 1e-12, "eps_duality_gap_rel": 1e-12}

@@ -17,12 +17,12 @@ import re
 import sys
 from pathlib import Path
 
+import docutils.nodes
 import pytest
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 EXT = DOCS / "_ext" / "workbench_docs.py"
 
-docutils = pytest.importorskip("docutils")
 
 
 def _extension():
