@@ -903,8 +903,8 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     Examples
     --------
     The P-type law on the sampled lag: the spectral radius and the induced norm of :math:`M = I - G L_0` agree
-    with numpy's dense eigenvalues and 2-norm, and the induced norm stays below the frequency criterion 0.950042
-    (a causal LTI law: see :mod:`workbench.verdict`).
+    with numpy's dense eigenvalues and 2-norm, and the induced norm stays below the frequency criterion
+    :math:`1 - b / (1 + a)` (a causal LTI law: see :mod:`workbench.verdict`).
 
     >>> import numpy as np
     >>> import workbench as wb
@@ -915,7 +915,8 @@ def lifted_criteria(G: np.ndarray, L0: np.ndarray, L1: np.ndarray | None = None,
     >>> M = np.eye(50) - trial.G @ L0
     >>> print(f"{crit.spectral_radius:.6f} {max(abs(np.linalg.eigvals(M))):.6f}")
     0.904837 0.904837
-    >>> print(f"{crit.induced_norm:.6f} {np.linalg.norm(M, 2):.6f}", crit.induced_norm < 0.950042)
+    >>> a = np.exp(-0.1)
+    >>> print(f"{crit.induced_norm:.6f} {np.linalg.norm(M, 2):.6f}", crit.induced_norm < 1 - (1 - a) / (1 + a))
     0.950040 0.950040 True
     """
     owner = "lifted_criteria"
